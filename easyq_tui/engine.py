@@ -1,0 +1,548 @@
+"""The session object: the one place that owns the question loop's state.
+
+`LoopSession` ties the pool, the posterior(s), the acquisition and the stopping rule to the
+session file. The Textual app, the browser buttons (through the app) and the user study only
+call it; it imports neither Textual nor viser. Every answer is saved atomically before
+`answer()` returns, and the whole state (posterior samples and the random generator) is
+rebuilt from the file on resume, so a resumed session asks exactly the question it would have
+asked.
+
+One learner (a posterior) per method: `easyq run` has one; the study has two, each learning
+only from the questions it chose (`SessionConfig.schedule` says which learner asks question k).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields, replace
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from easyq_tui import session as store
+from easyq_tui.errors import EasyqError, SessionError
+from easyq_tui.session import PosteriorRecord, QueryRecord, SessionRecord
+
+Progress = Callable[[int, int], None]
+
+METHODS = ("information", "volume", "random")
+QUERY_TYPES = ("weak", "strict")
+COST_KINDS = ("constant", "interpretability")
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """What a session asks and how; stored in the session file."""
+
+    scene: str = "driver"
+    methods: tuple[str, ...] = ("information",)
+    """One learner (posterior) per method."""
+    query_type: str = "weak"
+    """"weak" offers About Equal; "strict" does not."""
+    delta: float | str = 1.0
+    """The known About-Equal threshold, or "learn" to learn it with the weights."""
+    cost: float = 0.1
+    """epsilon of the stopping cost c(Q), in bits."""
+    cost_kind: str = "constant"
+    """"constant" (c = epsilon) or "interpretability" (paper Eq. 9)."""
+    pool_size: int = 1000
+    seed: int = 0
+    n_samples: int = 100
+    schedule: tuple[str, ...] | None = None
+    """The method that asks question k (the study's blind interleaving)."""
+    max_questions: int | None = None
+    mode: str = "run"
+
+    def __post_init__(self) -> None:
+        from easyq_tui import scenes
+
+        if self.scene not in scenes.names():
+            raise EasyqError(
+                f"unknown scene {self.scene!r} (choose from {', '.join(scenes.names())})"
+            )
+        if not self.methods or len(set(self.methods)) != len(self.methods):
+            raise EasyqError("methods must be distinct and at least one")
+        for method in self.methods:
+            if method not in METHODS:
+                raise EasyqError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+        if self.query_type not in QUERY_TYPES:
+            raise EasyqError(f"unknown query type {self.query_type!r} (choose weak or strict)")
+        if self.delta != "learn":
+            if isinstance(self.delta, str) or not (float(self.delta) >= 0):
+                raise EasyqError(f"delta must be a number >= 0 or 'learn', not {self.delta!r}")
+        if self.cost_kind not in COST_KINDS:
+            raise EasyqError(f"unknown cost {self.cost_kind!r} (choose constant or interpretability)")
+        if not np.isfinite(self.cost):
+            raise EasyqError("the cost epsilon must be a finite number")
+        if self.pool_size < 2:
+            raise EasyqError("the pool needs at least 2 trajectories")
+        if self.n_samples < 2:
+            raise EasyqError("the posterior needs at least 2 samples")
+        if self.schedule is not None:
+            unknown = set(self.schedule) - set(self.methods)
+            if unknown:
+                raise EasyqError(f"schedule names methods without a learner: {sorted(unknown)}")
+        if self.max_questions is not None and self.max_questions < 1:
+            raise EasyqError("max_questions must be at least 1")
+        pairs = self.pool_size * (self.pool_size - 1) // 2
+        if self.limit > pairs:
+            raise EasyqError(f"a pool of {self.pool_size} has only {pairs} questions")
+
+    @property
+    def weak(self) -> bool:
+        return self.query_type == "weak"
+
+    @property
+    def limit(self) -> int:
+        """The most questions this session asks (the schedule's length, or max_questions)."""
+        caps = [n for n in (self.max_questions, None if self.schedule is None else len(self.schedule)) if n]
+        return min(caps) if caps else self.pool_size * (self.pool_size - 1) // 2
+
+    def to_json(self) -> dict[str, Any]:
+        doc = asdict(self)
+        doc["methods"] = list(self.methods)
+        doc["schedule"] = None if self.schedule is None else list(self.schedule)
+        return doc
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> SessionConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = set(doc) - known
+        if unknown:
+            raise SessionError(f"unknown config fields {sorted(unknown)}")
+        values = dict(doc)
+        values["methods"] = tuple(values.get("methods", ("information",)))
+        if values.get("schedule") is not None:
+            values["schedule"] = tuple(values["schedule"])
+        try:
+            return cls(**values)
+        except EasyqError as exc:
+            raise SessionError(f"bad config: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise SessionError(f"bad config: {exc}") from None
+
+
+@dataclass(frozen=True)
+class Question:
+    """The question on screen, with what the robot expects of it."""
+
+    number: int
+    learner: str
+    method: str
+    i: int
+    """Pool index of option A."""
+    j: int
+    """Pool index of option B."""
+    features_a: np.ndarray
+    """(d,) normalised features of A."""
+    features_b: np.ndarray
+    weak: bool
+    info_gain: float
+    """Expected information of the answer, bits."""
+    value: float
+    """The method's own objective."""
+    probs: dict[str, float]
+    """Predicted chance of each answer."""
+    cost: float
+    stop_value: float
+    """r* = max_Q [IG(Q) - c(Q)] (Theorem 3)."""
+    worth_asking: bool
+    """r* >= 0: the best question is still worth its cost."""
+
+    @property
+    def answers(self) -> tuple[str, ...]:
+        return ("A", "B", "equal") if self.weak else ("A", "B")
+
+
+@dataclass(frozen=True)
+class Belief:
+    """What the robot believes about the person's weights."""
+
+    mean: np.ndarray
+    """(d,) posterior mean of the unit weight direction, normalised."""
+    std: np.ndarray
+    """(d,) posterior spread of each unit weight."""
+    delta_mean: float | None
+    delta_std: float | None
+    n_answers: int
+
+
+class LoopSession:
+    """A question-asking session backed by its session file (see the module docstring)."""
+
+    def __init__(self, path: Path, config: SessionConfig, record: SessionRecord, pool: Any,
+                 read_only: bool = False) -> None:
+        from easyq_tui import scenes
+
+        self.path = Path(path)
+        self.config = config
+        self.record = record
+        self.pool = pool
+        self.scene = scenes.load(config.scene)
+        self.read_only = read_only
+        self._lock = threading.RLock()
+        self._question: Question | None = None
+        self._rollouts: dict[int, Any] = {}
+        self._restore()
+
+    # ---- construction -------------------------------------------------------------------
+
+    @classmethod
+    def create(cls, config: SessionConfig, path: Path | str | None = None, *,
+               progress: Progress | None = None) -> LoopSession:
+        """Start a new session and write its file (never over an existing one)."""
+        from easyq_tui import locations
+        from easyq_tui.pool import load_pool
+
+        if path is None:
+            stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+            path = locations.sessions_dir() / f"{stamp}-{config.scene}.json"
+            n = 1
+            while path.exists():
+                n += 1
+                path = path.with_name(f"{stamp}-{config.scene}-{n}.json")
+        path = Path(path)
+        if path.exists():
+            raise EasyqError(f"{path}: already exists (resume it with --session, or choose another path)")
+        pool = load_pool(config.scene, config.pool_size, config.seed, progress=progress)
+        rng = _session_rng(config.seed)
+        prior = {m: _to_record(_prior(pool.features.shape[1], rng, config)) for m in config.methods}
+        record = SessionRecord(
+            config=config.to_json(),
+            pool={"scene": pool.scene, "size": pool.size, "seed": pool.seed,
+                  "fingerprint": pool.fingerprint},
+            rng=rng.bit_generator.state,
+            prior=prior,
+        )
+        session = cls(path, config, record, pool)
+        store.save(record, path)
+        return session
+
+    @classmethod
+    def open(cls, path: Path | str, *, progress: Progress | None = None,
+             read_only: bool = False) -> LoopSession:
+        """Resume (or, read-only, replay) a session from its file.
+
+        Raises:
+            SessionError: the file is corrupt, truncated, of a newer schema, from an unknown scene
+                or made with a different pool. The file is left untouched.
+        """
+        from easyq_tui import scenes
+        from easyq_tui.pool import load_pool
+
+        path = Path(path)
+        record = store.load(path)
+        if record.scene not in scenes.names():
+            raise SessionError(f"{path}: unknown scene {record.scene!r}")
+        try:
+            config = SessionConfig.from_json(record.config)
+        except SessionError as exc:
+            raise SessionError(f"{path}: {exc}") from None
+        if set(record.prior) != set(config.methods):
+            raise SessionError(f"{path}: learners {sorted(record.prior)} do not match the config")
+        pool = load_pool(config.scene, config.pool_size, config.seed, progress=progress)
+        if pool.fingerprint != record.pool.get("fingerprint"):
+            raise SessionError(f"{path}: made with a different pool (its trajectories are not this "
+                               f"machine's {config.scene} pool of {config.pool_size}, seed {config.seed})")
+        d = pool.features.shape[1]
+        for q in record.queries:
+            if len(q.features_a) != d or max(q.pair) >= pool.size:
+                raise SessionError(f"{path}: question {q.number} does not fit the pool")
+        return cls(path, config, record, pool, read_only=read_only)
+
+    def _restore(self) -> None:
+        """Rebuild the posteriors and the generator from the record."""
+        self.samples: dict[str, Any] = {}
+        for name, prior in self.record.prior.items():
+            self.samples[name] = _from_record(prior)
+        for q in self.record.queries:
+            self.samples[q.learner] = _from_record(q.posterior)
+        state = self.record.queries[-1].rng if self.record.queries else self.record.rng
+        self.rng = np.random.Generator(np.random.PCG64())
+        try:
+            self.rng.bit_generator.state = state
+        except (TypeError, ValueError, KeyError) as exc:
+            raise SessionError(f"{self.path}: bad generator state ({exc})") from None
+
+    # ---- state --------------------------------------------------------------------------
+
+    @property
+    def records(self) -> list[QueryRecord]:
+        return self.record.queries
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        return self.record.meta
+
+    @property
+    def finished(self) -> bool:
+        return self.record.finished is not None
+
+    @property
+    def stop_reason(self) -> str | None:
+        return None if self.record.finished is None else str(self.record.finished["reason"])
+
+    @property
+    def exhausted(self) -> bool:
+        """All the questions this session may ask have been answered."""
+        return len(self.records) >= self.config.limit
+
+    def learner_for(self, number: int) -> str:
+        """The learner that asks question `number` (1-based)."""
+        if self.config.schedule is not None:
+            return self.config.schedule[number - 1]
+        return self.config.methods[0]
+
+    def _delta(self, learner: str) -> float | np.ndarray:
+        if not self.config.weak:
+            return 0.0
+        samples = self.samples[learner]
+        if samples.delta is not None:
+            return samples.delta
+        return float(self.config.delta)
+
+    def _cost(self) -> Any:
+        from easyq_tui.stopping import Cost
+
+        return Cost(self.config.cost, self.config.cost_kind)
+
+    # ---- the loop -----------------------------------------------------------------------
+
+    def next_question(self) -> Question | None:
+        """The question to ask now (computed once, then cached); None once finished."""
+        with self._lock:
+            if self.finished or self.exhausted:
+                return None
+            if self._question is None:
+                self._question = self._ask(len(self.records) + 1)
+            return self._question
+
+    def _ask(self, number: int) -> Question:
+        from easyq_tui.acquisition import best_pair, information_gain
+
+        learner = self.learner_for(number)
+        samples = self.samples[learner]
+        delta = self._delta(learner)
+        exclude = {tuple(q.pair) for q in self.records}
+        features = self.pool.features
+        i, j, value = best_pair(features, samples.w, delta, method=learner, exclude=exclude,
+                                rng=self.rng)
+        a, b = features[i], features[j]
+        psi = (a - b)[None, :]
+        info = float(information_gain(psi, samples.w, delta)[0])
+        cost_fn = self._cost()
+        cost = float(np.asarray(cost_fn(psi))[0])
+        if learner == "information" and self.config.cost_kind == "constant":
+            stop_value = value - cost  # the chosen pair already maximises IG - epsilon
+        else:
+            stop_value = best_pair(features, samples.w, delta, method="information",
+                                   exclude=exclude, cost=cost_fn)[2]
+        return Question(
+            number=number, learner=learner, method=learner, i=int(i), j=int(j),
+            features_a=a.copy(), features_b=b.copy(), weak=self.config.weak,
+            info_gain=info, value=float(value),
+            probs=self._predict(samples, a - b, delta), cost=cost,
+            stop_value=float(stop_value), worth_asking=bool(stop_value >= 0),
+        )
+
+    def _predict(self, samples: Any, psi: np.ndarray, delta: float | np.ndarray) -> dict[str, float]:
+        from easyq_tui.choice_model import log_probs_weak
+
+        x = samples.w @ psi
+        if samples.beta is not None:
+            x = x * samples.beta
+        p = np.exp(log_probs_weak(x, delta)).mean(axis=0)
+        probs = {"A": float(p[0]), "B": float(p[1])}
+        if self.config.weak:
+            probs["equal"] = float(p[2])
+        return probs
+
+    def answer(self, answer: str, seconds: float = 0.0) -> QueryRecord:
+        """Record the answer to the current question, update its learner's posterior, save.
+
+        Raises:
+            EasyqError: no question is open, or the answer is not one it offers.
+        """
+        from easyq_tui.posterior import SamplerConfig, sample_posterior
+
+        with self._lock:
+            self._writable()
+            question = self.next_question()
+            if question is None:
+                raise EasyqError("no question is open")
+            if answer not in question.answers:
+                raise EasyqError(f"answer must be one of {', '.join(question.answers)}")
+            learner = question.learner
+            mine = [q for q in self.records if q.learner == learner]
+            psi = np.array([np.subtract(q.features_a, q.features_b) for q in mine]
+                           + [question.features_a - question.features_b])
+            codes = np.array([store.ANSWERS.index(q.answer) for q in mine]
+                             + [store.ANSWERS.index(answer)])
+            weak = np.array([q.weak for q in mine] + [question.weak])
+            samples = sample_posterior(
+                psi, codes, weak, self.rng,
+                delta=self.config.delta if self.config.delta == "learn" else float(self.config.delta),
+                config=SamplerConfig(n_samples=self.config.n_samples),
+            )
+            record = QueryRecord(
+                number=question.number, learner=learner, method=question.method,
+                pair=(question.i, question.j),
+                features_a=question.features_a.tolist(), features_b=question.features_b.tolist(),
+                weak=question.weak, info_gain=question.info_gain, value=question.value,
+                probs=question.probs, cost=question.cost, stop_value=question.stop_value,
+                answer=answer, seconds=round(float(seconds), 3), timestamp=store.now(),
+                posterior=_to_record(samples), rng=self.rng.bit_generator.state,
+            )
+            self.records.append(record)
+            try:
+                store.save(self.record, self.path)
+            except BaseException:
+                self.records.pop()
+                raise
+            self.samples[learner] = samples
+            self._question = None
+            return record
+
+    def annotate_last(self, **extra: Any) -> None:
+        """Add items to the last answered question (e.g. the study's questionnaire); saves."""
+        with self._lock:
+            self._writable()
+            if not self.records:
+                raise EasyqError("no answered question to annotate")
+            last = self.records[-1]
+            self.records[-1] = replace(last, extra={**last.extra, **extra})
+            store.save(self.record, self.path)
+
+    def set_meta(self, **meta: Any) -> None:
+        """Store session-level data (participant, feature ranking, final rating); saves."""
+        with self._lock:
+            self._writable()
+            self.record.meta.update(meta)
+            store.save(self.record, self.path)
+
+    def undo(self) -> QueryRecord | None:
+        """Take back the last answer; the same question is asked again. Saves."""
+        with self._lock:
+            self._writable()
+            if not self.records:
+                return None
+            removed = self.records.pop()
+            finished, self.record.finished = self.record.finished, None
+            try:
+                store.save(self.record, self.path)
+            except BaseException:
+                self.records.append(removed)
+                self.record.finished = finished
+                raise
+            self._restore()
+            self._question = None
+            return removed
+
+    def finish(self, reason: str) -> None:
+        """End the session (the person may not be asked more); saves."""
+        with self._lock:
+            self._writable()
+            self.record.finished = {"reason": reason, "timestamp": store.now(),
+                                    "questions": len(self.records)}
+            store.save(self.record, self.path)
+            self._question = None
+
+    def resume_asking(self) -> None:
+        """Reopen a finished session so the person can keep going; saves."""
+        with self._lock:
+            self._writable()
+            self.record.finished = None
+            store.save(self.record, self.path)
+
+    def _writable(self) -> None:
+        if self.read_only:
+            raise EasyqError(f"{self.path}: opened read-only")
+
+    # ---- what the robot believes --------------------------------------------------------
+
+    def belief(self, learner: str | None = None) -> Belief:
+        """The current belief of a learner (the first one by default)."""
+        name = learner or self.config.methods[0]
+        answered = sum(1 for q in self.records if q.learner == name)
+        return _belief(self.samples[name], answered)
+
+    def belief_after(self, k: int) -> Belief:
+        """The belief stored with record k (0-based), for replay."""
+        q = self.records[k]
+        answered = sum(1 for r in self.records[: k + 1] if r.learner == q.learner)
+        return _belief(_from_record(q.posterior), answered)
+
+    def belief_before(self, k: int) -> Belief:
+        """The belief of record k's learner before that answer, for replay."""
+        q = self.records[k]
+        earlier = [r for r in self.records[:k] if r.learner == q.learner]
+        if earlier:
+            return _belief(_from_record(earlier[-1].posterior), len(earlier))
+        return _belief(_from_record(self.record.prior[q.learner]), 0)
+
+    def best_index(self, learner: str | None = None) -> int:
+        """The pool trajectory with the highest reward under the posterior mean."""
+        name = learner or self.config.methods[0]
+        w = np.asarray(self.samples[name].w).mean(axis=0)
+        return int(np.argmax(self.pool.features @ w))
+
+    def rollout(self, index: int) -> Any:
+        """The viewer's poses of pool trajectory `index` (cached)."""
+        with self._lock:
+            if index not in self._rollouts:
+                self._rollouts[index] = self.scene.rollout(self.pool.controls[index])
+            return self._rollouts[index]
+
+
+def _session_rng(seed: int) -> np.random.Generator:
+    # A stream of its own, apart from the one that built the pool from the same seed.
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0xEA5E])))
+
+
+def _prior(d: int, rng: np.random.Generator, config: SessionConfig) -> Any:
+    from easyq_tui.posterior import SamplerConfig, sample_posterior
+
+    # The posterior of no answers is the prior, with delta sampled too when it is learned.
+    return sample_posterior(
+        np.zeros((0, d)), np.zeros(0, dtype=int), np.zeros(0, dtype=bool), rng,
+        delta=config.delta if config.delta == "learn" else float(config.delta),
+        config=SamplerConfig(n_samples=config.n_samples),
+    )
+
+
+def _to_record(samples: Any) -> PosteriorRecord:
+    return PosteriorRecord(
+        w=np.asarray(samples.w, dtype=float).tolist(),
+        delta=None if samples.delta is None else np.asarray(samples.delta, dtype=float).tolist(),
+        beta=None if samples.beta is None else np.asarray(samples.beta, dtype=float).tolist(),
+    )
+
+
+def _from_record(record: PosteriorRecord) -> Any:
+    from easyq_tui.posterior import Samples
+
+    return Samples(
+        w=np.asarray(record.w, dtype=float),
+        delta=None if record.delta is None else np.asarray(record.delta, dtype=float),
+        beta=None if record.beta is None else np.asarray(record.beta, dtype=float),
+        acceptance=float("nan"),
+    )
+
+
+def _belief(samples: Any, answered: int) -> Belief:
+    w = np.asarray(samples.w, dtype=float)
+    norms = np.linalg.norm(w, axis=1, keepdims=True)
+    unit = w / np.where(norms > 0, norms, 1.0)
+    mean = unit.mean(axis=0)
+    size = float(np.linalg.norm(mean))
+    delta = None if samples.delta is None else np.asarray(samples.delta, dtype=float)
+    return Belief(
+        mean=mean / size if size > 0 else mean,
+        std=unit.std(axis=0),
+        delta_mean=None if delta is None else float(delta.mean()),
+        delta_std=None if delta is None else float(delta.std()),
+        n_answers=answered,
+    )
