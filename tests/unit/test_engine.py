@@ -1,0 +1,148 @@
+"""LoopSession: answers are saved as they come, resume and undo ask the same question again."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from easyq_tui import session as store
+from easyq_tui.engine import LoopSession, SessionConfig
+from easyq_tui.errors import EasyqError, SessionError
+
+SMALL = dict(scene="lds", pool_size=30, seed=3, n_samples=40)
+
+
+def _answer_for(question, true_w: np.ndarray) -> str:
+    x = float(true_w @ (question.features_a - question.features_b))
+    if question.weak and abs(x) < 0.3:
+        return "equal"
+    return "A" if x > 0 else "B"
+
+
+def test_answers_are_saved_and_resume_asks_the_same_question(tmp_path: Path) -> None:
+    path = tmp_path / "s.json"
+    run = LoopSession.create(SessionConfig(**SMALL), path)
+    true_w = np.array([1.0, -0.5, 0.2, 0.0, -0.3, 0.4])[: run.pool.features.shape[1]]
+    asked = set()
+    for n in range(1, 5):
+        q = run.next_question()
+        assert q is not None and q.number == n
+        assert (q.i, q.j) not in asked and q.i != q.j
+        asked.add((q.i, q.j))
+        assert 0.0 <= q.info_gain <= np.log2(3) + 1e-9
+        assert sum(q.probs.values()) == pytest.approx(1.0)
+        run.answer(_answer_for(q, true_w), seconds=0.5)
+        assert len(store.load(path).queries) == n  # saved before answer() returned
+    upcoming = run.next_question()
+    belief = run.belief()
+
+    again = LoopSession.open(path)
+    resumed = again.next_question()
+    assert (resumed.i, resumed.j) == (upcoming.i, upcoming.j)
+    assert resumed.info_gain == pytest.approx(upcoming.info_gain)
+    np.testing.assert_array_equal(again.belief().mean, belief.mean)
+    assert again.belief().n_answers == 4
+
+
+def test_undo_asks_the_same_question_again(tmp_path: Path) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL, query_type="strict"), tmp_path / "s.json")
+    run.answer("A")
+    second = run.next_question()
+    run.answer("B")
+    removed = run.undo()
+    assert removed is not None and removed.number == 2
+    back = run.next_question()
+    assert (back.i, back.j) == (second.i, second.j)
+    assert len(store.load(run.path).queries) == 1
+
+
+def test_strict_questions_refuse_about_equal(tmp_path: Path) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL, query_type="strict"), tmp_path / "s.json")
+    assert "equal" not in run.next_question().probs
+    with pytest.raises(EasyqError, match="one of A, B"):
+        run.answer("equal")
+    assert store.load(run.path).queries == []
+
+
+def test_learned_delta_is_in_the_belief(tmp_path: Path) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL, delta="learn"), tmp_path / "s.json")
+    run.answer("equal")
+    belief = run.belief()
+    assert belief.delta_mean is not None and belief.delta_mean > 0
+
+
+def test_study_learners_learn_only_from_their_own_questions(tmp_path: Path) -> None:
+    schedule = ("volume", "information", "information", "volume")
+    config = SessionConfig(**SMALL, methods=("volume", "information"), query_type="strict",
+                           schedule=schedule, max_questions=4, mode="study")
+    run = LoopSession.create(config, tmp_path / "s.json")
+    prior_information = run.belief("information").mean.copy()
+    q = run.next_question()
+    assert q.learner == "volume"
+    run.answer("A")
+    np.testing.assert_array_equal(run.belief("information").mean, prior_information)
+    assert run.belief("volume").n_answers == 1
+    for expected in schedule[1:]:
+        q = run.next_question()
+        assert q.learner == expected
+        run.answer("B")
+    assert run.next_question() is None and run.exhausted
+    run.annotate_last(easy=6, distinguish=True)
+    assert store.load(run.path).queries[-1].extra == {"easy": 6, "distinguish": True}
+
+
+def test_finish_and_resume_after_the_last_question(tmp_path: Path) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL), tmp_path / "s.json")
+    run.answer("A")
+    run.finish("enough")
+    again = LoopSession.open(run.path)
+    assert again.finished and again.stop_reason == "enough"
+    assert again.next_question() is None
+    assert 0 <= again.best_index() < 30
+
+
+def test_never_overwrites_an_existing_session(tmp_path: Path) -> None:
+    path = tmp_path / "s.json"
+    path.write_text("precious")
+    with pytest.raises(EasyqError, match="already exists"):
+        LoopSession.create(SessionConfig(**SMALL), path)
+    assert path.read_text() == "precious"
+
+
+def test_read_only_session_refuses_answers(tmp_path: Path) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL), tmp_path / "s.json")
+    run.answer("A")
+    view = LoopSession.open(run.path, read_only=True)
+    with pytest.raises(EasyqError, match="read-only"):
+        view.answer("A")
+    assert view.belief_after(0).n_answers == 1
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d["pool"].update(fingerprint="0" * 64), "different pool"),
+        (lambda d: (d.update(scene="nosuch"), d["config"].update(scene="nosuch")), "unknown scene"),
+        (lambda d: d["config"].update(method="x"), "unknown config fields"),
+    ],
+)
+def test_foreign_sessions_are_refused_untouched(tmp_path: Path, mutate, message: str) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL), tmp_path / "s.json")
+    run.answer("B")
+    doc = json.loads(run.path.read_text())
+    mutate(doc)
+    run.path.write_text(json.dumps(doc))
+    before = run.path.read_bytes()
+    with pytest.raises(SessionError, match=message):
+        LoopSession.open(run.path)
+    assert run.path.read_bytes() == before
+
+
+def test_bad_config_is_one_line() -> None:
+    with pytest.raises(EasyqError, match="unknown method"):
+        SessionConfig(scene="lds", methods=("telepathy",))
+    with pytest.raises(EasyqError, match="unknown scene"):
+        SessionConfig(scene="moon")
