@@ -1,0 +1,476 @@
+"""The browser view of a question: options A and B side by side, played from MuJoCo poses.
+
+`Viewer` is the one object the TUI, replay, the study and `easyq view` use (the facade in
+docs/architecture.md). It owns a viser server, builds the scene graph of both copies once
+per scene (nodes.py), and afterwards only swaps pose arrays and trace points: a new
+question costs a few hundred small messages, never a rebuild. A daemon thread
+(playback.py) plays both rollouts in sync; each frame assigns body-frame poses of the
+bodies that move, inside `server.atomic()`.
+
+Threads: the public methods may be called from any thread (they take one lock). The
+answer handler is called on viser's callback thread; the Textual app must hop into its
+loop (`App.call_from_thread`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import ipaddress
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+
+from easyq_tui.viewer.nodes import CopyNodes, build_copy, model_visuals
+from easyq_tui.viewer.playback import Playback
+
+if TYPE_CHECKING:  # the viewer needs only the arrays of these
+    from easyq_tui.rollout import Rollout
+    from easyq_tui.scenes.base import Scene
+
+ANSWERS = ("A", "B", "equal")
+TINT_A = (31, 119, 180)  # blue
+TINT_B = (255, 127, 14)  # orange
+LEGEND = "**A** is on the left (blue trace), **B** on the right (orange trace)."
+SPEEDS = (0.25, 0.5, 1.0, 2.0)
+# The time slider is moved from the playback thread; 10 Hz is smooth enough for a slider
+# and keeps GUI messages out of the per-frame budget.
+_SLIDER_PERIOD = 0.1
+_POSE_EPS = 1e-7
+_MAX_TRACE_POINTS = 300
+
+HOST_WARNING = (
+    "warning: the viewer listens on {host}: anyone who can reach this machine on that "
+    "network can watch the questions and answer them"
+)
+
+
+def host_warning(host: str) -> str | None:
+    """The warning to print before listening on a non-loopback address, else None.
+
+    Args:
+        host: the address the server binds to ("127.0.0.1", "0.0.0.0", "::1", a name).
+    """
+    if host == "localhost":
+        return None
+    if host in ("", "0.0.0.0", "::"):
+        return HOST_WARNING.format(host=f"{host or '0.0.0.0'} (every address of this machine)")
+    try:
+        if ipaddress.ip_address(host).is_loopback:
+            return None
+    except ValueError:
+        pass
+    return HOST_WARNING.format(host=host)
+
+
+@dataclass(frozen=True)
+class _Track:
+    """One rollout prepared for playback in one copy.
+
+    Attributes:
+        fps: frames per second.
+        xpos: (T, nbody, 3) world positions.
+        xquat: (T, nbody, 4) world orientations, wxyz.
+        moving: ids of drawn bodies whose pose changes during the rollout (updated per frame).
+        still: ids of drawn bodies whose pose is constant (set once per question).
+        traces: one (P, 3) polyline per traced body.
+    """
+
+    fps: float
+    xpos: np.ndarray
+    xquat: np.ndarray
+    moving: tuple[int, ...]
+    still: tuple[int, ...]
+    traces: tuple[np.ndarray, ...]
+
+    @property
+    def duration(self) -> float:
+        return (self.xpos.shape[0] - 1) / self.fps
+
+    def frame(self, t: float) -> int:
+        return min(int(t * self.fps + 1e-9), self.xpos.shape[0] - 1)
+
+
+def _dedupe(points: np.ndarray) -> np.ndarray:
+    """Drop repeated points (a resting body) and thin to at most _MAX_TRACE_POINTS.
+
+    A Catmull-Rom spline through coincident points has zero-length segments.
+    """
+    keep = np.ones(len(points), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-6
+    points = points[keep]
+    if len(points) > _MAX_TRACE_POINTS:
+        idx = np.linspace(0, len(points) - 1, _MAX_TRACE_POINTS).round().astype(int)
+        points = points[idx]
+    return points
+
+
+class Viewer:
+    """Options A and B of the current question, side by side in the browser.
+
+    Args:
+        scene: the scene whose `model` is drawn (`trace_bodies`, `camera_position`,
+            `camera_look_at`, `side_offset` are used too).
+        host: address to listen on; loopback by default (see host_warning).
+        port: port to try; 0 picks a free one. viser moves to port+1 when it is busy, so
+            read `port` / `url` after start().
+    """
+
+    def __init__(self, scene: Scene, *, host: str = "127.0.0.1", port: int = 8080) -> None:
+        self.scene = scene
+        self.host = host
+        self._requested_port = int(port)
+        self._model: mujoco.MjModel = scene.model
+        self._trace_ids = tuple(
+            mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_BODY, name)
+            for name in scene.trace_bodies
+        )
+        if any(b < 0 for b in self._trace_ids):
+            missing = [n for n, b in zip(scene.trace_bodies, self._trace_ids, strict=True) if b < 0]
+            raise ValueError(f"trace bodies not in the model: {missing}")
+        self._visuals = model_visuals(self._model, extra_bodies=self._trace_ids)
+        self._lock = threading.RLock()
+        self._server: Any = None
+        self._copies: dict[str, CopyNodes] = {}
+        self._gui: dict[str, Any] = {}
+        self._tracks: dict[str, _Track] = {}
+        self._mode = "rest"  # "rest" (no question yet) | "pair" | "single"
+        self._title = ""
+        self._status = ""
+        self._weak = False
+        self._handler: Callable[[str], None] | None = None
+        self._answered = False
+        self._last_slider = 0.0
+        self._playback = Playback(self._render, rate=30.0)
+        self.url = ""
+        self.port = 0
+        self.last_switch_seconds: float | None = None
+        """Wall time of the last show_pair / show_single: call to new poses and traces set."""
+        self._rest = self._rest_track()
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def start(self) -> str:
+        """Start the viser server, build the scene graph and the playback thread.
+
+        Returns:
+            The URL to open, with the port viser really bound.
+        """
+        import viser
+
+        with self._lock:
+            if self._server is not None:
+                return self.url
+            with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; we print the URL
+                server = viser.ViserServer(host=self.host, port=self._requested_port, verbose=False)
+            self._server = server
+            self.port = int(server.get_port())
+            shown_host = self.host if self.host not in ("", "0.0.0.0", "::") else "127.0.0.1"
+            if ":" in shown_host:
+                shown_host = f"[{shown_host}]"
+            self.url = f"http://{shown_host}:{self.port}/"
+            self._build_scene(server)
+            self._build_gui(server)
+            server.on_client_connect(self._on_client_connect)
+            self._apply_mode()
+        self._playback.start()
+        return self.url
+
+    def stop(self) -> None:
+        """Stop the playback thread and the server (idempotent; safe from any thread)."""
+        self._playback.stop()
+        with self._lock:
+            server, self._server = self._server, None
+        if server is not None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                server.stop()
+
+    @property
+    def server(self) -> Any:
+        """The viser server (None before start), for commands that add their own GUI."""
+        return self._server
+
+    @property
+    def playback(self) -> Playback:
+        """The animation clock (play / pause / speed / seek)."""
+        return self._playback
+
+    # -- the facade ------------------------------------------------------------------------
+    def show_pair(self, a: Rollout, b: Rollout, *, title: str, weak: bool) -> None:
+        """Show a question: A on the left, B on the right, both played from t = 0.
+
+        Returns once the nodes hold the new poses and traces (clients get them on the next
+        flush). Re-enables the answer buttons (one answer per shown question).
+
+        Args:
+            a: option A's poses, (T, nbody, 3) / (T, nbody, 4) over the scene's model.
+            b: option B's poses.
+            title: shown above the buttons, e.g. "Question 3".
+            weak: whether "About equal" is offered.
+        """
+        t0 = time.perf_counter()
+        tracks = {"a": self._track(a), "b": self._track(b)}
+        with self._lock:
+            self._tracks = tracks
+            self._mode = "pair"
+            self._title = title
+            self._weak = bool(weak)
+            self._answered = False
+            self._apply_mode()
+            self.last_switch_seconds = time.perf_counter() - t0
+
+    def show_single(self, r: Rollout, *, title: str) -> None:
+        """Show one trajectory in the middle (e.g. the best one); answer buttons hidden.
+
+        Args:
+            r: the poses to play.
+            title: shown in the GUI, e.g. "Best under the learned reward".
+        """
+        t0 = time.perf_counter()
+        track = self._track(r)
+        with self._lock:
+            self._tracks = {"a": track}
+            self._mode = "single"
+            self._title = title
+            self._apply_mode()
+            self.last_switch_seconds = time.perf_counter() - t0
+
+    def replay(self) -> None:
+        """Restart playback from t = 0 (and play)."""
+        self._playback.set_playing(True)
+        self._playback.restart()
+        with self._lock:
+            if "play" in self._gui:
+                self._gui["play"].value = True
+
+    def set_answer_handler(self, handler: Callable[[str], None] | None) -> None:
+        """Route browser answers to `handler("A" | "B" | "equal")`, on viser's thread.
+
+        None hides the answer buttons.
+        """
+        with self._lock:
+            self._handler = handler
+            self._answered = False
+            self._apply_buttons()
+
+    def set_status(self, text: str) -> None:
+        """One line of text under the question title in the browser."""
+        with self._lock:
+            self._status = text
+            if "status" in self._gui:
+                self._gui["status"].content = text
+
+    # -- building --------------------------------------------------------------------------
+    def _rest_track(self) -> _Track:
+        data = mujoco.MjData(self._model)
+        mujoco.mj_kinematics(self._model, data)
+        xpos = np.array(data.xpos)[None]
+        xquat = np.array(data.xquat)[None]
+        return _Track(30.0, xpos, xquat, (), tuple(self._visuals.bodies), ())
+
+    def _extent(self) -> tuple[np.ndarray, float]:
+        """Top centre of the scene at rest (in a copy's frame) and its size, metres."""
+        data = mujoco.MjData(self._model)
+        mujoco.mj_kinematics(self._model, data)
+        drawn = [v.geom for v in self._visuals.geoms if v.kind != "plane"]
+        if not drawn:
+            return np.zeros(3), 1.0
+        pts = np.array(data.geom_xpos)[drawn]
+        rb = np.array(self._model.geom_rbound)[drawn]
+        lo = (pts - rb[:, None]).min(axis=0)
+        hi = (pts + rb[:, None]).max(axis=0)
+        size = float(np.max(hi - lo)) or 1.0
+        top = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 0.05 * size])
+        return top, size
+
+    def _build_scene(self, server: Any) -> None:
+        server.scene.set_up_direction("+z")
+        server.initial_camera.position = tuple(map(float, self.scene.camera_position))
+        server.initial_camera.look_at = tuple(map(float, self.scene.camera_look_at))
+        offset = np.asarray(self.scene.side_offset, dtype=float)
+        top, size = self._extent()
+        for key, sign, text, tint in (("a", -0.5, "A", TINT_A), ("b", 0.5, "B", TINT_B)):
+            self._copies[key] = build_copy(
+                server.scene,
+                f"/cand_{key}",
+                self._visuals,
+                offset=sign * offset,
+                label=text,
+                label_position=top,
+                tint=tint,
+                trace_bodies=self._trace_ids,
+                marker_radius=0.015 * size,
+                trace_thickness=4.0,
+            )
+        server.scene.add_light_directional(
+            "/light", intensity=1.5, position=(1.0, -1.0, 2.0), wxyz=(0.88, 0.28, 0.36, 0.12)
+        )
+
+    def _build_gui(self, server: Any) -> None:
+        gui = server.gui
+        g = self._gui
+        with gui.add_folder("Question"):
+            g["title"] = gui.add_markdown("**Waiting for the first question...**")
+            g["legend"] = gui.add_markdown(LEGEND)
+            g["status"] = gui.add_markdown(self._status)
+            g["A"] = gui.add_button("Prefer A", color="blue", visible=False)
+            g["B"] = gui.add_button("Prefer B", color="orange", visible=False)
+            g["equal"] = gui.add_button("About equal", color="gray", visible=False)
+        for answer in ANSWERS:
+            g[answer].on_click(lambda _event, answer=answer: self._on_answer(answer))
+        with gui.add_folder("Playback"):
+            g["play"] = gui.add_checkbox("Play", initial_value=self._playback.playing)
+            g["time"] = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
+            g["speed"] = gui.add_dropdown(
+                "Speed", [f"{s:g}x" for s in SPEEDS], initial_value=f"{self._playback.speed:g}x"
+            )
+            g["replay"] = gui.add_button("Replay from start")
+        g["play"].on_update(
+            lambda e: e.client is not None and self._playback.set_playing(e.target.value)
+        )
+        g["time"].on_update(lambda e: e.client is not None and self._on_seek(e.target.value))
+        g["speed"].on_update(
+            lambda e: e.client is not None and self._playback.set_speed(float(e.target.value[:-1]))
+        )
+        g["replay"].on_click(lambda _e: self.replay())
+
+    def _on_client_connect(self, client: Any) -> None:
+        # initial_camera covers new tabs; setting it per client also fixes a tab that
+        # reconnects after the question (and thus nothing else) changed.
+        client.camera.up_direction = (0.0, 0.0, 1.0)
+        client.camera.position = tuple(map(float, self.scene.camera_position))
+        client.camera.look_at = tuple(map(float, self.scene.camera_look_at))
+
+    # -- state -> nodes --------------------------------------------------------------------
+    def _track(self, r: Rollout) -> _Track:
+        xpos = np.asarray(r.xpos, dtype=np.float64)
+        xquat = np.asarray(r.xquat, dtype=np.float64)
+        nbody = self._model.nbody
+        if xpos.ndim != 3 or xpos.shape[1:] != (nbody, 3) or xquat.shape != (*xpos.shape[:2], 4):
+            raise ValueError(
+                f"rollout poses {xpos.shape} / {xquat.shape} do not match the scene's "
+                f"{nbody} bodies: expected (T, {nbody}, 3) / (T, {nbody}, 4)"
+            )
+        drawn = np.array(self._visuals.bodies, dtype=int)
+        change = np.abs(xpos[:, drawn] - xpos[:1, drawn]).max(axis=(0, 2))
+        change = np.maximum(change, np.abs(xquat[:, drawn] - xquat[:1, drawn]).max(axis=(0, 2)))
+        moving = tuple(int(b) for b, c in zip(drawn, change, strict=True) if c > _POSE_EPS)
+        still = tuple(int(b) for b, c in zip(drawn, change, strict=True) if c <= _POSE_EPS)
+        traces = tuple(_dedupe(xpos[:, b]) for b in self._trace_ids)
+        return _Track(float(r.fps), xpos, xquat, moving, still, traces)
+
+    def _apply_mode(self) -> None:
+        """Push the current mode, tracks and GUI state to the nodes (lock held)."""
+        if self._server is None:
+            return
+        server = self._server
+        offset = np.asarray(self.scene.side_offset, dtype=float)
+        with server.atomic():
+            if self._mode == "rest":
+                shown = {"a": self._rest, "b": self._rest}
+            else:
+                shown = self._tracks
+            for key, copy in self._copies.items():
+                track = shown.get(key)
+                copy.root.visible = track is not None
+                if track is None:
+                    continue
+                if self._mode == "single":
+                    copy.root.position = np.zeros(3)
+                    copy.label.visible = False
+                else:
+                    copy.root.position = (-0.5 if key == "a" else 0.5) * offset
+                    copy.label.visible = True
+                for b in (*track.still, *track.moving):
+                    copy.bodies[b].position = track.xpos[0, b]
+                    copy.bodies[b].wxyz = track.xquat[0, b]
+                for handle, points in zip(
+                    copy.traces, track.traces or [None] * len(copy.traces), strict=True
+                ):
+                    if points is None or len(points) < 2:
+                        handle.visible = False
+                    else:
+                        handle.points = points
+                        handle.visible = True
+            if self._gui:
+                if self._mode == "rest":
+                    self._gui["title"].content = "**Waiting for the first question...**"
+                else:
+                    self._gui["title"].content = f"**{self._title}**"
+                self._gui["legend"].visible = self._mode == "pair"
+                duration = max((t.duration for t in self._tracks.values()), default=0.0)
+                self._gui["time"].max = max(duration, 0.01)
+                self._gui["time"].value = 0.0
+                self._apply_buttons()
+        if self._mode != "rest":
+            duration = max(t.duration for t in self._tracks.values())
+            fps = max(t.fps for t in self._tracks.values())
+            self._playback.configure(duration=duration, rate=fps)
+        server.flush()
+
+    def _apply_buttons(self) -> None:
+        if not self._gui:
+            return
+        show = self._handler is not None and self._mode == "pair"
+        for answer in ANSWERS:
+            button = self._gui[answer]
+            button.visible = show and (answer != "equal" or self._weak)
+            button.disabled = self._answered
+
+    def _render(self, t: float) -> None:
+        """One animation frame: pose the moving bodies of both copies at time t."""
+        with self._lock:
+            server = self._server
+            if server is None or self._mode == "rest":
+                return
+            with server.atomic():
+                for key, track in self._tracks.items():
+                    bodies = self._copies[key].bodies
+                    k = track.frame(t)
+                    pos, quat = track.xpos[k], track.xquat[k]
+                    for b in track.moving:
+                        frame = bodies[b]
+                        frame.position = pos[b]
+                        frame.wxyz = quat[b]
+                now = time.monotonic()
+                if now - self._last_slider >= _SLIDER_PERIOD and "time" in self._gui:
+                    self._last_slider = now
+                    self._gui["time"].value = round(t, 2)
+        server.flush()
+
+    def _on_seek(self, t: float) -> None:
+        self._playback.seek(t)
+
+    def _on_answer(self, answer: str) -> None:
+        with self._lock:
+            handler = self._handler
+            if handler is None or self._answered or self._mode != "pair":
+                return
+            if answer == "equal" and not self._weak:
+                return
+            self._answered = True
+            self._apply_buttons()
+        handler(answer)
+
+    # -- for tests and the bench -------------------------------------------------------------
+    def node(self, name: str) -> Any:
+        """The scene handle called `name` (e.g. "/cand_a/link1"), or None."""
+        return self._server.scene.get_handle_by_name(name) if self._server else None
+
+    @property
+    def body_nodes(self) -> dict[str, dict[int, Any]]:
+        """Body id -> body frame handle, per copy ("a", "b")."""
+        return {k: c.bodies for k, c in self._copies.items()}
+
+    @property
+    def gui(self) -> dict[str, Any]:
+        """The viewer's own GUI handles: "A", "B", "equal", "play", "time", "speed", ..."""
+        return self._gui
+
+    def render_frame(self, t: float) -> None:
+        """Render time t now, on the calling thread (what the playback thread does)."""
+        self._render(t)
