@@ -1,18 +1,71 @@
-"""`easyq pool`: not built yet (see the issue that owns it)."""
+"""`easyq pool`: build (or reload from the cache) a pool of trajectories for a scene."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "(pool: not built yet)"
+HELP = "build or reload a cached pool of trajectories (the pairs are the candidate questions)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """No arguments yet."""
+    """--scene, --size, --seed, --workers, --json."""
+    parser.add_argument(
+        "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
+    )
+    parser.add_argument(
+        "--size", type=int, default=1000, help="number of trajectories N (default 1000)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the random controls (default 0)"
+    )
+    parser.add_argument("--workers", type=int, default=1, help="worker threads (default 1)")
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON line instead of a table"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
-    """Refuse clearly until the command exists."""
-    from easyq_tui.errors import EasyqError
+    """Build or reload the pool, then print its statistics."""
+    import json
+    import sys
+    import time
 
-    raise EasyqError("'pool' is not built yet")
+    import numpy as np
+    from rich.console import Console
+
+    from easyq_tui import scenes
+    from easyq_tui.commands.normalise import progress_bar
+    from easyq_tui.pool import load_pool, psi_rank
+
+    scene = scenes.load(args.scene)
+    start = time.perf_counter()
+    with progress_bar(f"pool {scene.name} N={args.size}") as progress:
+        pool = load_pool(scene, args.size, args.seed, workers=args.workers, progress=progress)
+    seconds = time.perf_counter() - start
+    std = pool.features.std(axis=0)
+    rank = psi_rank(pool.features, np.random.default_rng(args.seed))
+    record = {
+        "scene": scene.name,
+        "size": pool.size,
+        "seed": pool.seed,
+        "d": scene.d,
+        "feature_names": list(scene.feature_names),
+        "feature_std": [round(float(s), 6) for s in std],
+        "psi_rank": rank,
+        "seconds": round(seconds, 4),
+        "cache_path": pool.cache_path,
+    }
+    if args.json:
+        sys.stdout.write(json.dumps(record) + "\n")
+        return 0
+    console = Console()
+    how = "reloaded from cache" if pool.from_cache else "built"
+    console.print(
+        f"{scene.name}: {pool.size} trajectories {how} in {seconds:.2f} s -> {pool.cache_path}"
+    )
+    for name, s in zip(scene.feature_names, std, strict=True):
+        console.print(f"  {name:<28} std {s:.3f}")
+    console.print(
+        f"  psi rank {rank} of d = {scene.d}; {pool.size * (pool.size - 1) // 2} candidate pairs"
+    )
+    return 0

@@ -1,0 +1,105 @@
+"""Driver: a car on a three-lane road next to another car (paper Sec. 7.2; spec "Driver").
+
+Explicit-Euler car dynamics run in vectorised numpy over a batch of controls. The MJCF holds
+the road, its lane markings and the two cars; each car has slide x, slide y and hinge z
+joints, set from the numpy states for the viewer.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from easyq_tui.scenes.base import Scene, Trajectory
+
+DT = 0.1
+FRICTION = 1.0
+HORIZON = 50
+INTERVALS = 5
+HOLD = HORIZON // INTERVALS
+LANE_CENTRES = np.array([-0.17, 0.0, 0.17])
+EGO_START = np.array([0.0, -0.3, np.pi / 2, 0.4])  # (x, y, theta, v)
+OTHER_START = np.array([0.17, 0.0, np.pi / 2, 0.41])
+C_LANE, C_X, C_Y = 30.0, 7.0, 3.0  # paper table: c1, c2, c3
+
+
+def _other_schedule() -> np.ndarray:
+    """(50, 2) the other car's open-loop (steer, accel): it merges into the centre lane."""
+    u = np.empty((HORIZON, 2))
+    u[0:10] = (0.0, 0.41)
+    u[10:20] = (1.0, 0.41)
+    u[20:30] = (-1.0, 0.41)
+    u[30:50] = (0.0, 0.533)
+    return u
+
+
+def simulate(start: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Roll the car dynamics forward.
+
+    Args:
+        start: (4,) initial state (x, y, theta, v).
+        u: (n, 50, 2) per-step (steer, accel).
+
+    Returns:
+        (n, 50, 4) states after steps 1..50.
+    """
+    n = u.shape[0]
+    x, y, th, v = (np.full(n, s) for s in start)
+    out = np.empty((n, HORIZON, 4))
+    for t in range(HORIZON):
+        steer, accel = u[:, t, 0], u[:, t, 1]
+        x, y, th, v = (
+            x + DT * v * np.cos(th),
+            y + DT * v * np.sin(th),
+            th + DT * v * steer,
+            v + DT * (accel - FRICTION * v),
+        )
+        out[:, t] = np.stack([x, y, th, v], axis=1)
+    return out
+
+
+OTHER = simulate(OTHER_START, _other_schedule()[None])[0]  # (50, 4), the same every rollout
+
+
+def ego_states(controls: np.ndarray) -> np.ndarray:
+    """(n, 10) controls (5 held (steer, accel) pairs) -> (n, 50, 4) ego states."""
+    u = np.repeat(controls.reshape(-1, INTERVALS, 2), HOLD, axis=1)
+    return simulate(EGO_START, u)
+
+
+class Driver(Scene):
+    """Drive the ego car; the other car merges into the centre lane ahead of it."""
+
+    name: ClassVar[str] = "driver"
+    feature_names: ClassVar[tuple[str, ...]] = (
+        "stays in lane",
+        "speed near 1",
+        "heading along road",
+        "distance to other car",
+    )
+    lower: ClassVar[np.ndarray] = -np.ones(2 * INTERVALS)
+    upper: ClassVar[np.ndarray] = np.ones(2 * INTERVALS)
+    trace_bodies: ClassVar[tuple[str, ...]] = ("ego",)
+    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -1.6, 1.5)
+    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.9, 0.0)
+    side_offset: ClassVar[tuple[float, float, float]] = (0.8, 0.0, 0.0)
+    version: ClassVar[str] = "driver-1"
+
+    def raw_features(self, controls: np.ndarray) -> np.ndarray:
+        """(n, 10) controls -> (n, 4) [lane, (v - 1)^2, heading, collision], means over 50 steps."""
+        s = ego_states(self.check_controls(controls))
+        x, y, th, v = s[..., 0], s[..., 1], s[..., 2], s[..., 3]
+        lane = np.exp(-C_LANE * np.min((x[..., None] - LANE_CENTRES) ** 2, axis=-1))
+        # The paper's "cos of the angle to the road" is sin(theta) for a road along +y.
+        heading = np.sin(th)
+        collision = np.exp(-C_X * (x - OTHER[:, 0]) ** 2 - C_Y * (y - OTHER[:, 1]) ** 2)
+        feats = [lane, (v - 1.0) ** 2, heading, collision]
+        return np.stack([f.mean(axis=1) for f in feats], axis=1)
+
+    def _trajectory(self, u: np.ndarray) -> Trajectory:
+        ego = np.concatenate([EGO_START[None], ego_states(u[None])[0]])  # (51, 4)
+        other = np.concatenate([OTHER_START[None], OTHER])
+        # qpos: ego (x, y, theta), other (x, y, theta); the hinge angle is the heading.
+        qpos = np.concatenate([ego[:, :3], other[:, :3]], axis=1)
+        return Trajectory(times=np.arange(HORIZON + 1) * DT, qpos=qpos)

@@ -1,0 +1,83 @@
+"""LDS: three independent double integrators (paper Sec. 7.2; shared/spec/scenes.md "LDS").
+
+The dynamics run in vectorised numpy over a batch of controls. The MJCF only holds the
+geometry the viewer draws: three beads on three rails, a marker at position 1 on each.
+
+The published code broadcast 15 one-step scalar inputs to all three channels, so the three
+speed features were identical and psi had rank 4. This module builds the intended mapping:
+5 intervals x 3 inputs, each interval held for 5 steps.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from easyq_tui.scenes.base import Scene, Trajectory
+
+HORIZON = 25
+INTERVALS = 5
+HOLD = HORIZON // INTERVALS
+POSITION_GAIN = np.array([1.0, 0.5, 1.2])  # p_k += c_k * v_k
+CONTROL_GAIN = np.array([1.0, 0.3, 1.5])  # v_k += g_k * u_k
+INPUT_BOUND = np.array([0.1, 0.2, 0.1])
+TARGET = 1.0
+STEPS_PER_SECOND = 5.0  # display rate of the unitless steps
+DISPLAY_SCALE = 0.15  # metres of rail per unit of position (bead 3 reaches |p| ~ 27)
+
+
+def simulate(controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities after each of the 25 steps, starting from rest at 0.
+
+    Args:
+        controls: (n, 15) controls: 5 intervals x (u1, u2, u3).
+
+    Returns:
+        p, v: (n, 25, 3) positions and velocities after steps 1..25.
+    """
+    u = np.repeat(controls.reshape(-1, INTERVALS, 3), HOLD, axis=1)  # (n, 25, 3)
+    n = controls.shape[0]
+    p = np.zeros((n, 3))
+    v = np.zeros((n, 3))
+    ps = np.empty((n, HORIZON, 3))
+    vs = np.empty((n, HORIZON, 3))
+    for t in range(HORIZON):
+        p = p + POSITION_GAIN * v  # uses the velocity before its update
+        v = v + CONTROL_GAIN * u[:, t]
+        ps[:, t] = p
+        vs[:, t] = v
+    return ps, vs
+
+
+class LDS(Scene):
+    """Three beads pushed along three rails; features are speeds and distances to 1."""
+
+    name: ClassVar[str] = "lds"
+    feature_names: ClassVar[tuple[str, ...]] = (
+        "bead 1 speed",
+        "bead 1 distance to 1",
+        "bead 2 speed",
+        "bead 2 distance to 1",
+        "bead 3 speed",
+        "bead 3 distance to 1",
+    )
+    lower: ClassVar[np.ndarray] = np.tile(-INPUT_BOUND, INTERVALS)
+    upper: ClassVar[np.ndarray] = np.tile(INPUT_BOUND, INTERVALS)
+    trace_bodies: ClassVar[tuple[str, ...]] = ("bead1", "bead2", "bead3")
+    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -11.0, 5.5)
+    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 4.6)
+    side_offset: ClassVar[tuple[float, float, float]] = (3.0, 0.0, 0.0)
+    version: ClassVar[str] = "lds-1"
+
+    def raw_features(self, controls: np.ndarray) -> np.ndarray:
+        """(n, 15) controls -> (n, 6) [speed1, distance1, speed2, distance2, speed3, distance3]."""
+        p, v = simulate(self.check_controls(controls))
+        speed = np.abs(v).mean(axis=1)  # (n, 3)
+        distance = np.abs(p - TARGET).mean(axis=1)
+        return np.stack([speed, distance], axis=2).reshape(-1, 6)
+
+    def _trajectory(self, u: np.ndarray) -> Trajectory:
+        p, _ = simulate(u[None])
+        qpos = DISPLAY_SCALE * np.concatenate([np.zeros((1, 3)), p[0]])  # bead slides, from rest
+        return Trajectory(times=np.arange(HORIZON + 1) / STEPS_PER_SECOND, qpos=qpos)
