@@ -1,0 +1,166 @@
+"""Figures of the simulated experiments, in the paper's style (matplotlib Agg; the only plotting module).
+
+Every function takes run records (see `easyq_tui.simulate.run_one`) or summaries and writes one PNG.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from easyq_tui.simulate import condition_label, group  # noqa: E402
+
+COLORS = {"information": "tab:blue", "volume": "tab:red", "random": "tab:gray"}
+STYLES = {("strict", ""): "-", ("weak", ""): "--", ("weak", "use"): "--", ("weak", "discard"): "-.",
+          ("weak", "known"): "--", ("weak", "learn"): ":"}
+VARIANT_COLORS = {("strict", ""): "tab:green", ("weak", "known"): "tab:blue",
+                  ("weak", "learn"): "tab:purple"}
+
+
+def _scenes(runs: Sequence[dict]) -> list[str]:
+    seen: list[str] = []
+    for r in runs:
+        if r["scene"] not in seen:
+            seen.append(r["scene"])
+    return seen
+
+
+def _axes(n: int, rows: int = 1, height: float = 3.2):
+    fig, axes = plt.subplots(rows, n, figsize=(3.6 * n, height * rows), squeeze=False)
+    return fig, axes
+
+
+def _color(key: tuple, by_variant: bool) -> str:
+    if by_variant:
+        return VARIANT_COLORS.get((key[2], key[3]), "k")
+    return COLORS.get(key[1], "k")
+
+
+def alignment_figure(runs: Sequence[dict], path: str | Path, *, title: str = "",
+                     by_variant: bool = False) -> Path:
+    """Alignment m (mean ± standard error over users) against question number, one panel per scene.
+
+    Colour is the method (or the variant when `by_variant`); strict is solid, weak dashed,
+    "discard About Equal" dash-dot, learned delta dotted.
+
+    Args:
+        runs: run records.
+        path: the PNG to write.
+        title: a figure title.
+        by_variant: colour by (query type, variant) instead of method (unknown-delta).
+
+    Returns:
+        The path written.
+    """
+    scenes = _scenes(runs)
+    groups = group(runs)
+    fig, axes = _axes(len(scenes))
+    for ax, scene in zip(axes[0], scenes, strict=True):
+        for key, rs in groups.items():
+            if key[0] != scene:
+                continue
+            m = np.array([[r["prior_alignment"], *r["alignment"]] for r in rs])
+            mean = m.mean(axis=0)
+            se = m.std(axis=0, ddof=1) / np.sqrt(len(m)) if len(m) > 1 else np.zeros_like(mean)
+            x = np.arange(m.shape[1])
+            color = _color(key, by_variant)
+            ax.plot(x, mean, STYLES.get((key[2], key[3]), "-"), color=color,
+                    label=condition_label(key))
+            ax.fill_between(x, mean - se, mean + se, color=color, alpha=0.2, lw=0)
+        ax.set_title(scene)
+        ax.set_xlabel("question number")
+        ax.set_ylim(top=1.0)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("alignment m")
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
+    """Wrong-answer ratio per question index (fraction of users answering wrong), per condition.
+
+    The legend gives, per condition, the mean number of wrong answers and of About-Equal answers
+    per user, as the numbers on top of the paper's figure.
+
+    Args:
+        runs: run records.
+        path: the PNG to write.
+
+    Returns:
+        The path written.
+    """
+    scenes = _scenes(runs)
+    groups = group(runs)
+    fig, axes = _axes(len(scenes))
+    for ax, scene in zip(axes[0], scenes, strict=True):
+        for key, rs in groups.items():
+            if key[0] != scene:
+                continue
+            w = np.array([r["wrong"] for r in rs], float)
+            eq = np.mean([sum(r["about_equal"]) for r in rs])
+            x = np.arange(1, w.shape[1] + 1)
+            ax.plot(x, w.mean(axis=0), STYLES.get((key[2], key[3]), "-"), color=COLORS.get(key[1], "k"),
+                    label=f"{condition_label(key)}: {w.sum(axis=1).mean():.1f} wrong, {eq:.1f} AE")
+        ax.set_title(scene)
+        ax.set_xlabel("question number")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="upper right")
+    axes[0][0].set_ylabel("wrong-answer ratio")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def stopping_figure(results: dict[tuple[str, str], dict], path: str | Path) -> Path:
+    """Cumulative active-learning reward (mean over test users) and histograms of the stopping
+    question against the best stopping point in hindsight, one column per (scene, cost kind).
+
+    Args:
+        results: {(scene, label): outcome} with `reward` (U, n + 1), `asked` (U,) and `best` (U,),
+            as from `simulate.stopping_outcome`.
+        path: the PNG to write.
+
+    Returns:
+        The path written.
+    """
+    keys = list(results)
+    fig, axes = _axes(len(keys), rows=2, height=2.8)
+    for col, key in enumerate(keys):
+        res = results[key]
+        reward = np.asarray(res["reward"])
+        x = np.arange(reward.shape[1])
+        top, bottom = axes[0][col], axes[1][col]
+        mean = reward.mean(axis=0)
+        top.plot(x, mean, color="tab:blue")
+        top.axvline(np.mean(res["asked"]), color="tab:orange", ls="--", label="mean stop")
+        top.axvline(int(mean.argmax()), color="tab:green", ls=":", label="best (mean curve)")
+        top.set_title(f"{key[0]}, {key[1]}", fontsize=9)
+        top.set_xlabel("queries asked")
+        top.grid(alpha=0.3)
+        bins = np.arange(reward.shape[1] + 1) - 0.5
+        bottom.hist(res["asked"], bins=bins, alpha=0.6, color="tab:orange", label="optimal stopping")
+        bottom.hist(res["best"], bins=bins, alpha=0.5, color="tab:green", label="best in hindsight")
+        bottom.set_xlabel("queries asked at stop")
+    axes[0][0].set_ylabel("cumulative reward")
+    axes[1][0].set_ylabel("users")
+    axes[0][-1].legend(fontsize=7)
+    axes[1][-1].legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

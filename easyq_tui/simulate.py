@@ -1,0 +1,798 @@
+"""Simulated-user experiments of the paper (Sec. 7.2 and the appendix), on local processes or Dask.
+
+One *run* is one simulated user learning with one method and query type for `queries` questions.
+A run is described by a small frozen `RunSpec` (names and integers only: the pool is loaded, once
+per process, from its spec and the disk cache, never pickled), and `run_one(spec)` returns a
+JSON-able dict. Every run's random streams come from `np.random.SeedSequence` keyed by
+(seed, scene, user, ...) so that
+
+- results do not depend on the worker count, the order of completion or the backend;
+- the same user index has the same true w (and delta) under every method, query type and variant,
+  so comparisons between methods are paired.
+
+Experiments (`EXPERIMENTS`): "alignment" (H1/H2), "stopping" (H3), "about-equal", "unknown-delta"
+and "continuous" (appendix).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+import zlib
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from easyq_tui import users as users_mod
+
+EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous")
+QUERY_TYPES = ("strict", "weak")
+CONTINUOUS_SCENES = ("lds", "driver", "tosser")
+FORMAT = "easyq-simulate/1"
+WINDOW = 0.02  # the paper's convergence window for epsilon tuning
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulated run: small and picklable (the pool travels as its spec, not its arrays).
+
+    Attributes:
+        experiment: one of `EXPERIMENTS`.
+        scene: scene name.
+        method: "information", "volume" or "random".
+        query_type: "strict" or "weak" (About Equal offered).
+        user: the simulated user's index (its true w depends on seed, scene and user only).
+        seed: the experiment's seed.
+        queries: questions asked.
+        pool_size: N, the pool's trajectory count (unused by "continuous").
+        pool_seed: the pool's seed.
+        variant: about-equal "use"/"discard"; unknown-delta "known"/"learn" (weak) or "" (strict);
+            stopping "interpretability"/"constant"; otherwise "".
+        n_samples: M, posterior samples.
+    """
+
+    experiment: str
+    scene: str
+    method: str
+    query_type: str
+    user: int
+    seed: int
+    queries: int
+    pool_size: int = 1000
+    pool_seed: int = 0
+    variant: str = ""
+    n_samples: int = 100
+
+    @property
+    def key(self) -> tuple:
+        return (self.scene, self.method, self.query_type, self.variant, self.user)
+
+
+def _word(name: str) -> int:
+    """A stable 32-bit integer for a name (Python's hash() is salted per process)."""
+    return zlib.crc32(name.encode())
+
+
+def stream(seed: int, *keys: str | int) -> np.random.Generator:
+    """An independent generator for (seed, keys): identical in every process and on every backend.
+
+    Args:
+        seed: the experiment seed.
+        *keys: names (hashed with crc32) and integers identifying the stream.
+
+    Returns:
+        A fresh generator.
+    """
+    words = tuple(k if isinstance(k, int) else _word(k) for k in keys)
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=words))
+
+
+def make_user(spec: RunSpec, d: int) -> users_mod.SimulatedUser:
+    """The simulated user of a run: depends only on (seed, scene, user) and the experiment's delta law.
+
+    w is drawn first from the same stream in every experiment, so user k of scene s has the same
+    true w everywhere; in the unknown-delta experiment delta ~ U[0, 2] is drawn after it.
+    """
+    rng = stream(spec.seed, "user", spec.scene, spec.user)
+    if spec.experiment == "unknown-delta":
+        return users_mod.make_user(d, rng, delta=(0.0, 2.0))
+    return users_mod.make_user(d, rng, delta=1.0)
+
+
+@functools.lru_cache(maxsize=8)
+def cached_pool(scene: str, size: int, seed: int):
+    """The pool, loaded once per process (from the disk cache after the first build)."""
+    from easyq_tui.pool import load_pool
+
+    return load_pool(scene, size, seed)
+
+
+@functools.lru_cache(maxsize=8)
+def cached_scene(scene: str):
+    """The scene object, loaded once per process."""
+    from easyq_tui import scenes
+
+    return scenes.load(scene)
+
+
+def _r(x: float) -> float:
+    return round(float(x), 6)
+
+
+def _model_delta(spec: RunSpec, user: users_mod.SimulatedUser) -> float | str:
+    """The delta the learner assumes: 0 for strict questions, 1 (paper), the true one, or learned."""
+    if spec.query_type == "strict":
+        return 0.0
+    if spec.experiment == "unknown-delta":
+        return "learn" if spec.variant == "learn" else user.delta
+    return 1.0
+
+
+def run_one(spec: RunSpec) -> dict:
+    """Simulate one run and return its record (JSON-able).
+
+    Args:
+        spec: the run.
+
+    Returns:
+        A dict with the run's identity, `true_w`, `true_delta`, `prior_alignment` and per-question
+        lists `alignment`, `wrong`, `about_equal`, `answer`, `info_gain`, `value`, `pair`
+        (pool indices, or the two control vectors for "continuous"), plus `stop_value` and
+        `cost` (stopping) or `delta_mean` (learned delta).
+    """
+    from easyq_tui import acquisition, metrics, posterior
+
+    if spec.experiment == "continuous":
+        scene = cached_scene(spec.scene)
+        features, d = None, scene.d
+    else:
+        pool = cached_pool(spec.scene, spec.pool_size, spec.pool_seed)
+        features = pool.features
+        d = features.shape[1]
+    user = make_user(spec, d)
+    rng = stream(spec.seed, "run", spec.experiment, spec.scene, spec.user, spec.method,
+                 spec.query_type, spec.variant)
+    answer_rng = stream(spec.seed, "answers", spec.experiment, spec.scene, spec.user,
+                        spec.method, spec.query_type, spec.variant)
+    weak = spec.query_type == "weak"
+    delta = _model_delta(spec, user)
+    config = posterior.SamplerConfig(n_samples=spec.n_samples)
+    samples = posterior.prior_samples(d, rng, config)
+    cost = None
+    if spec.experiment == "stopping":
+        from easyq_tui.stopping import Cost
+
+        cost = Cost(epsilon=0.0, kind=spec.variant)  # epsilon shifts every value equally
+
+    psis: list[np.ndarray] = []
+    answers: list[int] = []
+    weaks: list[bool] = []
+    asked: list[tuple[int, int]] = []
+    rec: dict = {k: [] for k in ("alignment", "wrong", "about_equal", "answer", "info_gain",
+                                 "value", "pair")}
+    if cost is not None:
+        rec["stop_value"], rec["cost"] = [], []
+    if delta == "learn":
+        rec["delta_mean"] = []
+    prior_alignment = metrics.alignment(user.w, samples.w)
+    for _ in range(spec.queries):
+        q_delta = samples.delta if delta == "learn" else delta
+        if features is None:
+            ua, ub, value = continuous_query(cached_scene(spec.scene), samples.w, q_delta,
+                                             spec.method, rng)
+            fa, fb = cached_scene(spec.scene).features(np.stack([ua, ub]))
+            psi = fa - fb
+            rec["pair"].append([[_r(v) for v in ua], [_r(v) for v in ub]])
+        else:
+            i, j, value = acquisition.best_pair(features, samples.w, q_delta, method=spec.method,
+                                                exclude=tuple(asked), cost=cost, rng=rng)
+            asked.append((i, j))
+            psi = features[i] - features[j]
+            rec["pair"].append([int(i), int(j)])
+        gain = float(acquisition.information_gain(psi[None, :], samples.w, q_delta)[0])
+        ans = users_mod.answer(user, psi, weak, answer_rng)
+        rec["answer"].append(ans)
+        rec["wrong"].append(int(metrics.is_wrong(user.w, psi, ans)))
+        rec["about_equal"].append(int(ans == users_mod.EQUAL))
+        rec["info_gain"].append(_r(gain))
+        rec["value"].append(_r(value))
+        if cost is not None:
+            rec["stop_value"].append(_r(value))
+            rec["cost"].append(_r(cost(psi[None, :])[0]))
+        if not (spec.variant == "discard" and ans == users_mod.EQUAL):
+            psis.append(psi)
+            answers.append(ans)
+            weaks.append(weak)
+        if psis:
+            samples = posterior.sample_posterior(
+                np.asarray(psis), np.asarray(answers, dtype=np.int64), np.asarray(weaks), rng,
+                delta=delta, config=config)
+        rec["alignment"].append(_r(metrics.alignment(user.w, samples.w)))
+        if delta == "learn":
+            rec["delta_mean"].append(_r(np.mean(samples.delta)))
+    out = {k: v for k, v in asdict(spec).items() if k not in ("seed", "pool_seed")}
+    out.update(true_w=[_r(v) for v in user.w], true_delta=_r(user.delta),
+               prior_alignment=_r(prior_alignment))
+    out.update(rec)
+    return out
+
+
+# --- continuous query optimisation (appendix: no query-space discretisation) ----------------
+
+def continuous_query(scene, samples_w: np.ndarray, delta, method: str, rng: np.random.Generator,
+                     *, n_candidates: int = 60, restarts: int = 2, maxiter: int = 15
+                     ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Optimise the two control vectors of a query over the scene's continuous control box.
+
+    Starts from the best pair of a small fresh random set of trajectories and `restarts - 1`
+    random pairs; each start is refined by L-BFGS-B with forward-difference gradients, all
+    perturbed rollouts of one gradient evaluated in one batched `scene.features` call.
+
+    Args:
+        scene: the scene (`features`, `lower`, `upper`, `z`, `sample_controls`).
+        samples_w: (M, d) posterior samples of w.
+        delta: the learner's delta (scalar or (M,)).
+        method: "information" or "volume" (the paper's appendix compares these two).
+        rng: the random source of the starts.
+        n_candidates: random trajectories whose best pair is the first start.
+        restarts: number of starts.
+        maxiter: L-BFGS-B iterations per start.
+
+    Returns:
+        (u_a (z,), u_b (z,), the objective value of the best query found).
+    """
+    from scipy.optimize import minimize
+
+    from easyq_tui import acquisition
+
+    score = acquisition.OBJECTIVES[method]
+    lo, hi, z = np.asarray(scene.lower, float), np.asarray(scene.upper, float), scene.z
+    h = 1e-4 * (hi - lo)
+
+    def objective(psi: np.ndarray) -> np.ndarray:
+        return np.asarray(score(psi, samples_w, delta), dtype=float)
+
+    def fun_jac(x: np.ndarray) -> tuple[float, np.ndarray]:
+        ua, ub = x[:z], x[z:]
+        # step inward at the upper bound so every probe stays inside the box
+        sa = np.where(ua + h > hi, -h, h)
+        sb = np.where(ub + h > hi, -h, h)
+        probes = np.concatenate([ua[None], ub[None], ua + np.diag(sa), ub + np.diag(sb)])
+        f = scene.features(probes)
+        fa, fb, fa_k, fb_k = f[0], f[1], f[2:2 + z], f[2 + z:]
+        psi = np.concatenate([(fa - fb)[None], fa_k - fb, fa - fb_k])
+        v = -objective(psi)
+        grad = np.concatenate([(v[1:1 + z] - v[0]) / sa, (v[1 + z:] - v[0]) / sb])
+        return float(v[0]), grad
+
+    cand = scene.sample_controls(n_candidates, rng)
+    feats = scene.features(cand)
+    i, j, _ = acquisition.best_pair(feats, samples_w, delta, method=method, rng=rng)
+    starts = [np.concatenate([cand[i], cand[j]])]
+    starts += [np.concatenate(scene.sample_controls(2, rng)) for _ in range(restarts - 1)]
+    bounds = list(zip(np.tile(lo, 2), np.tile(hi, 2), strict=True))
+    best_x, best_v = starts[0], -np.inf
+    for x0 in starts:
+        res = minimize(fun_jac, x0, jac=True, method="L-BFGS-B", bounds=bounds,
+                       options={"maxiter": maxiter})
+        x = np.clip(res.x, np.tile(lo, 2), np.tile(hi, 2))
+        v = float(objective(scene.features(x[:z][None]) - scene.features(x[z:][None]))[0])
+        if v > best_v:
+            best_x, best_v = x, v
+    return best_x[:z], best_x[z:], best_v
+
+
+# --- the grid of runs --------------------------------------------------------------------
+
+def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
+         query_types: Sequence[str], n_users: int, queries: int, seed: int = 0,
+         pool_size: int = 1000, n_samples: int = 100) -> list[RunSpec]:
+    """Every run of an experiment, in a fixed order.
+
+    Args:
+        experiment: one of `EXPERIMENTS`.
+        scenes: scene names.
+        methods: objectives for "alignment", "about-equal" and "continuous" (the others use
+            information gain, as in the paper).
+        query_types: "strict" and/or "weak" ("about-equal" is weak only; "unknown-delta" uses
+            strict, weak with known delta and weak with learned delta).
+        n_users: users per condition ("stopping": this many to tune epsilon plus as many to test).
+        queries: questions per run.
+        seed: the experiment seed (also the pool's seed).
+        pool_size: N.
+        n_samples: M.
+
+    Returns:
+        The runs.
+    """
+    if experiment not in EXPERIMENTS:
+        raise ValueError(experiment)
+    base = dict(experiment=experiment, seed=seed, queries=queries, pool_size=pool_size,
+                pool_seed=seed, n_samples=n_samples)
+    combos: list[tuple[str, str, str, int]] = []  # (method, query_type, variant, n_users)
+    if experiment == "alignment":
+        combos = [(m, q, "", n_users) for m in methods for q in query_types]
+    elif experiment == "continuous":
+        combos = [(m, q, "", n_users) for m in methods if m != "random" for q in query_types]
+        scenes = [s for s in scenes if s in CONTINUOUS_SCENES]
+    elif experiment == "about-equal":
+        combos = [(m, "weak", v, n_users) for m in methods if m != "random"
+                  for v in ("use", "discard")]
+    elif experiment == "unknown-delta":
+        combos = [("information", "strict", "", n_users), ("information", "weak", "known", n_users),
+                  ("information", "weak", "learn", n_users)]
+    elif experiment == "stopping":
+        combos = [("information", q, k, 2 * n_users) for q in query_types
+                  for k in ("interpretability", "constant")]
+    return [RunSpec(scene=s, method=m, query_type=q, variant=v, user=u, **base)
+            for s in scenes for (m, q, v, n) in combos for u in range(n)]
+
+
+def _init_worker() -> None:
+    # Ctrl-C goes to the whole process group; only the parent decides what to keep.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@dataclass
+class Outcome:
+    """What a batch of runs produced.
+
+    Attributes:
+        runs: finished run records, in plan order.
+        interrupted: True when Ctrl-C stopped the batch early.
+        failed: one-line errors of runs that raised.
+    """
+
+    runs: list[dict]
+    interrupted: bool = False
+    failed: list[str] = field(default_factory=list)
+
+
+def _ordered(specs: Sequence[RunSpec], done: dict[tuple, dict]) -> list[dict]:
+    return [done[s.key] for s in specs if s.key in done]
+
+
+def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: str | None = None,
+            progress: Callable[[int, int], None] | None = None) -> Outcome:
+    """Run every spec on local processes (default) or a Dask cluster; Ctrl-C keeps finished runs.
+
+    Args:
+        specs: the runs.
+        workers: local worker processes (default: the number of cores); 0 runs in this process.
+        scheduler: a Dask scheduler address (tcp://host:port) or a `distributed.Client`-compatible
+            object (e.g. a LocalCluster); overrides `workers`.
+        progress: called with (finished, total) after each run.
+
+    Returns:
+        The outcome, with runs in the order of `specs`.
+    """
+    done: dict[tuple, dict] = {}
+    failed: list[str] = []
+    total = len(specs)
+
+    def finish(result: dict) -> None:
+        done[(result["scene"], result["method"], result["query_type"], result["variant"],
+              result["user"])] = result
+        if progress:
+            progress(len(done) + len(failed), total)
+
+    try:
+        if scheduler is not None:
+            _execute_dask(specs, scheduler, finish, failed)
+        elif workers == 0 or total <= 1:
+            for s in specs:
+                finish(run_one(s))
+        else:
+            _execute_local(specs, workers or os.cpu_count() or 1, finish, failed)
+    except KeyboardInterrupt:
+        return Outcome(_ordered(specs, done), interrupted=True, failed=failed)
+    return Outcome(_ordered(specs, done), failed=failed)
+
+
+def _execute_local(specs: Sequence[RunSpec], workers: int, finish, failed: list[str]) -> None:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    # numba's own threads would oversubscribe the cores shared by worker processes
+    old = os.environ.get("NUMBA_NUM_THREADS")
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    try:
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_init_worker)
+    finally:
+        if old is None:
+            os.environ.pop("NUMBA_NUM_THREADS", None)
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = old
+    try:
+        # bounded in-flight work keeps Ctrl-C responsive and memory flat
+        pending = set()
+        it = iter(specs)
+        for s in it:
+            pending.add(ex.submit(run_one, s))
+            if len(pending) >= 4 * workers:
+                break
+        while pending:
+            ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in ready:
+                _collect(fut, finish, failed)
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(ex.submit(run_one, nxt))
+    except KeyboardInterrupt:
+        ex.shutdown(wait=False, cancel_futures=True)
+        for p in list(getattr(ex, "_processes", {}).values()):
+            p.terminate()
+        raise
+    ex.shutdown(wait=True)
+
+
+def _collect(fut, finish, failed: list[str]) -> None:
+    try:
+        result = fut.result()
+    except Exception as exc:  # a failed run is reported, the others are kept
+        failed.append(f"{type(exc).__name__}: {exc}")
+        return
+    finish(result)
+
+
+def _execute_dask(specs: Sequence[RunSpec], scheduler, finish, failed: list[str]) -> None:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as exc:  # optional extra
+        from easyq_tui.errors import EasyqError
+
+        raise EasyqError("--scheduler needs the 'distributed' package (pip install easyq[dask])") from exc
+    client = Client(scheduler, set_as_default=False)
+    try:
+        futures = client.map(run_one, list(specs), pure=False)
+        try:
+            for fut in as_completed(futures):
+                _collect(fut, finish, failed)
+        except KeyboardInterrupt:
+            client.cancel(futures)
+            raise
+    finally:
+        client.close()
+
+
+# --- analysis ----------------------------------------------------------------------------
+
+def converged_index(m: np.ndarray, window: float = WINDOW) -> int:
+    """The smallest i >= 2 with m[i], m[i-1], m[i-2] inside one window [x, x + window].
+
+    Args:
+        m: (n + 1,) alignment after 0, 1, ..., n answers.
+        window: the window width (paper: 0.02).
+
+    Returns:
+        i, or n when the sequence never settles.
+    """
+    m = np.asarray(m, float)
+    for i in range(2, len(m)):
+        trio = m[i - 2:i + 1]
+        if trio.max() - trio.min() <= window:
+            return i
+    return len(m) - 1
+
+
+def tune_epsilon(alignments: np.ndarray, stop_values: np.ndarray, window: float = WINDOW
+                 ) -> tuple[float, np.ndarray, np.ndarray]:
+    """The paper's epsilon tuning (Sec. 7.2 H3): average over users of the epsilon that zeroes the
+    stopping objective at the query where alignment has settled.
+
+    For user u, i_u is `converged_index(alignments[u])`; the stopping objective at query k is
+    `stop_values[u, k - 1] - epsilon` (its value with epsilon = 0, minus epsilon), so the epsilon
+    that makes it zero at query i_u is `stop_values[u, i_u - 1]`.
+
+    Args:
+        alignments: (U, n + 1) alignment after 0..n answers.
+        stop_values: (U, n) max_Q [IG(Q) - c(Q)] with epsilon = 0, when choosing query 1..n.
+        window: the convergence window.
+
+    Returns:
+        (epsilon, (U,) per-user epsilons, (U,) per-user i).
+    """
+    idx = np.array([converged_index(m, window) for m in alignments])
+    eps = np.asarray(stop_values, float)[np.arange(len(idx)), idx - 1]
+    return float(eps.mean()), eps, idx
+
+
+def stopping_outcome(stop_values: np.ndarray, info_gains: np.ndarray, costs: np.ndarray,
+                     epsilon: float) -> dict:
+    """Test the Theorem 3 stop rule with a tuned epsilon against the best point in hindsight.
+
+    Args:
+        stop_values: (U, n) objective with epsilon = 0 when choosing query 1..n.
+        info_gains: (U, n) information gain of the asked query.
+        costs: (U, n) c(Q_t) with epsilon = 0 (the interpretability term; 0 for a constant cost).
+        epsilon: the tuned epsilon.
+
+    Returns:
+        Per-user `asked` (queries asked before the rule stops; n if it never does), `best`
+        (argmax_n of the cumulative reward, 0..n), `reward` (U, n + 1) cumulative reward curves
+        starting at 0, and the rewards at the stop and at the best point.
+    """
+    from easyq_tui.stopping import cumulative_reward, should_stop
+
+    sv = np.asarray(stop_values, float)
+    U, n = sv.shape
+    asked = np.full(U, n)
+    for u in range(U):
+        for k in range(n):
+            if should_stop(sv[u, k] - epsilon):
+                asked[u] = k
+                break
+    reward = np.zeros((U, n + 1))
+    for u in range(U):
+        reward[u, 1:] = cumulative_reward(np.asarray(info_gains[u], float),
+                                          np.asarray(costs[u], float) + epsilon)
+    best = reward.argmax(axis=1)
+    return dict(asked=asked, best=best, reward=reward,
+                reward_at_stop=reward[np.arange(U), asked], reward_best=reward[np.arange(U), best])
+
+
+def mean_ci(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and the half-width of its 95% t confidence interval."""
+    from scipy import stats
+
+    x = np.asarray(x, float)
+    n = x.shape[axis]
+    if n < 2:
+        return x.mean(axis=axis), np.zeros_like(x.mean(axis=axis))
+    se = x.std(axis=axis, ddof=1) / np.sqrt(n)
+    return x.mean(axis=axis), se * stats.t.ppf(0.975, n - 1)
+
+
+def group(runs: Iterable[dict]) -> dict[tuple, list[dict]]:
+    """Runs by condition (scene, method, query_type, variant), each list sorted by user."""
+    out: dict[tuple, list[dict]] = {}
+    for r in runs:
+        out.setdefault((r["scene"], r["method"], r["query_type"], r["variant"]), []).append(r)
+    for v in out.values():
+        v.sort(key=lambda r: r["user"])
+    return out
+
+
+def condition_label(key: tuple) -> str:
+    """A short name for a condition: "information weak", "volume weak discard"..."""
+    _, method, qt, variant = key
+    return " ".join(p for p in (method, qt, variant) if p)
+
+
+def summary_table(runs: Sequence[dict]) -> str:
+    """Markdown: final alignment (mean, 95% CI), mean wrong and About-Equal counts per condition."""
+    lines = ["| scene | condition | users | final alignment (95% CI) | wrong answers | About Equal |",
+             "|---|---|---:|---|---:|---:|"]
+    for key, rs in group(runs).items():
+        final = np.array([r["alignment"][-1] for r in rs])
+        m, h = mean_ci(final)
+        wrong = np.mean([sum(r["wrong"]) for r in rs])
+        eq = np.mean([sum(r["about_equal"]) for r in rs])
+        lines.append(f"| {key[0]} | {condition_label(key)} | {len(rs)} | "
+                     f"{m:.3f} [{m - h:.3f}, {m + h:.3f}] | {wrong:.2f} | {eq:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def paired_difference(a: Sequence[dict], b: Sequence[dict], metric: Callable[[dict], float]
+                      ) -> tuple[float, float, int]:
+    """Mean and 95% CI half-width of metric(a) - metric(b) over users present in both."""
+    bu = {r["user"]: r for r in b}
+    diffs = np.array([metric(r) - metric(bu[r["user"]]) for r in a if r["user"] in bu])
+    if len(diffs) == 0:
+        return float("nan"), float("nan"), 0
+    m, h = mean_ci(diffs)
+    return float(m), float(h), len(diffs)
+
+
+# --- comparisons and outputs -------------------------------------------------------------
+
+METRICS: dict[str, Callable[[dict], float]] = {
+    "final_alignment": lambda r: r["alignment"][-1],
+    "mean_alignment": lambda r: float(np.mean(r["alignment"])),
+    "wrong": lambda r: float(sum(r["wrong"])),
+    "wrong_first10": lambda r: float(sum(r["wrong"][:10])),
+    "about_equal": lambda r: float(sum(r["about_equal"])),
+}
+
+
+def _pairs(experiment: str, keys: Sequence[tuple]) -> list[tuple[tuple, tuple]]:
+    """The condition pairs (a, b) whose paired difference a - b answers a claim of the paper."""
+    ks = set(keys)
+    out = []
+    for k in keys:
+        scene, method, qt, variant = k
+        cand: list[tuple] = []
+        if experiment in ("alignment", "continuous"):
+            if method == "information":
+                cand += [(scene, "volume", qt, variant), (scene, "random", qt, variant)]
+            if qt == "weak":
+                cand.append((scene, method, "strict", variant))
+        elif experiment == "about-equal" and variant == "use":
+            cand.append((scene, method, qt, "discard"))
+        elif experiment == "unknown-delta":
+            if variant == "known":
+                cand.append((scene, method, "weak", "learn"))
+            if variant == "learn":
+                cand.append((scene, method, "strict", ""))
+        out += [(k, c) for c in cand if c in ks]
+    return out
+
+
+def analyse(runs: Sequence[dict], experiment: str, n_train: int | None = None) -> dict:
+    """A small JSON-able summary: per-condition curves and counts, paired comparisons, stopping.
+
+    Args:
+        runs: run records.
+        experiment: the experiment they belong to.
+        n_train: stopping only: users with index < n_train tune epsilon, the others test it.
+
+    Returns:
+        {"conditions": [...], "comparisons": [...], "stopping": [...]}.
+    """
+    groups = group(runs)
+    conditions = []
+    for key, rs in groups.items():
+        m = np.array([[r["prior_alignment"], *r["alignment"]] for r in rs])
+        row = dict(scene=key[0], method=key[1], query_type=key[2], variant=key[3], users=len(rs),
+                   alignment_mean=[_r(v) for v in m.mean(axis=0)],
+                   alignment_se=[_r(v) for v in (m.std(axis=0, ddof=1) / np.sqrt(len(m))
+                                                 if len(m) > 1 else np.zeros(m.shape[1]))],
+                   wrong_ratio=[_r(v) for v in np.mean([r["wrong"] for r in rs], axis=0)])
+        for name, f in METRICS.items():
+            mean, half = mean_ci(np.array([f(r) for r in rs]))
+            row[name] = [_r(mean), _r(half)]
+        if "delta_mean" in rs[0]:
+            err = np.array([r["delta_mean"][-1] - r["true_delta"] for r in rs])
+            row["delta_error_final"] = [_r(v) for v in mean_ci(err)]
+        conditions.append(row)
+    comparisons = []
+    for a, b in _pairs(experiment, list(groups)):
+        item = dict(scene=a[0], a=condition_label(a), b=condition_label(b))
+        for name in ("final_alignment", "mean_alignment", "wrong", "wrong_first10"):
+            mean, half, n = paired_difference(groups[a], groups[b], METRICS[name])
+            item[name] = [_r(mean), _r(half)]
+        item["users"] = n
+        comparisons.append(item)
+    out = dict(conditions=conditions, comparisons=comparisons)
+    if experiment == "stopping":
+        out["stopping"] = [s for s in (_stopping_summary(k, rs, n_train) for k, rs in groups.items())
+                           if s is not None]
+    return out
+
+
+def _stopping_summary(key: tuple, rs: Sequence[dict], n_train: int | None) -> dict | None:
+    n_train = n_train if n_train is not None else len(rs) // 2
+    train = [r for r in rs if r["user"] < n_train]
+    test = [r for r in rs if r["user"] >= n_train]
+    if not train or not test:
+        return None
+    m = np.array([[r["prior_alignment"], *r["alignment"]] for r in train])
+    eps, per_user, idx = tune_epsilon(m, np.array([r["stop_value"] for r in train]))
+    res = stopping_outcome(np.array([r["stop_value"] for r in test]),
+                           np.array([r["info_gain"] for r in test]),
+                           np.array([r["cost"] for r in test]), eps)
+    gap = res["asked"] - res["best"]
+    regret = res["reward_best"] - res["reward_at_stop"]
+    span = res["reward_best"] - np.minimum(res["reward"].min(axis=1), 0.0)
+    return dict(scene=key[0], query_type=key[2], cost=key[3], epsilon=_r(eps),
+                epsilon_users_sd=_r(per_user.std()), converged_query_mean=_r(idx.mean()),
+                train_users=len(train), test_users=len(test),
+                asked=[_r(v) for v in mean_ci(res["asked"])],
+                best=[_r(v) for v in mean_ci(res["best"])],
+                asked_minus_best=[_r(v) for v in mean_ci(gap)],
+                abs_gap_mean=_r(np.abs(gap).mean()),
+                within_2=_r(np.mean(np.abs(gap) <= 2)),
+                regret=[_r(v) for v in mean_ci(regret)],
+                reward_at_stop=[_r(v) for v in mean_ci(res["reward_at_stop"])],
+                reward_best=[_r(v) for v in mean_ci(res["reward_best"])],
+                regret_fraction=_r(np.mean(regret / np.maximum(span, 1e-12))),
+                reward_mean_curve=[_r(v) for v in res["reward"].mean(axis=0)],
+                asked_hist=np.bincount(res["asked"], minlength=len(rs[0]["alignment"]) + 1).tolist(),
+                best_hist=np.bincount(res["best"], minlength=len(rs[0]["alignment"]) + 1).tolist(),
+                _outcome=res)
+
+
+def _fmt(pair: Sequence[float], digits: int = 3) -> str:
+    m, h = pair
+    return f"{m:+.{digits}f} ± {h:.{digits}f}"
+
+
+def report_markdown(meta: dict, analysis: dict) -> str:
+    """The markdown tables of one experiment (the figures sit next to it)."""
+    lines = [f"# easyq simulate: {meta['experiment']}", "",
+             f"{meta['finished_runs']}/{meta['planned_runs']} runs, {meta['users']} users, "
+             f"{meta['queries']} questions, pool {meta['pool']}, M = {meta['samples']}, "
+             f"seed {meta['seed']}, wall {meta['wall_seconds']} s"
+             + (" (INTERRUPTED)" if meta.get("interrupted") else ""), "",
+             "| scene | condition | users | final alignment (95% CI) | wrong answers | About Equal |",
+             "|---|---|---:|---|---:|---:|"]
+    for c in analysis["conditions"]:
+        (m, h), w, e = c["final_alignment"], c["wrong"][0], c["about_equal"][0]
+        label = " ".join(p for p in (c["method"], c["query_type"], c["variant"]) if p)
+        lines.append(f"| {c['scene']} | {label} | {c['users']} | {m:.3f} [{m - h:.3f}, {m + h:.3f}] "
+                     f"| {w:.2f} | {e:.2f} |")
+    if analysis["comparisons"]:
+        lines += ["", "Paired differences a − b over the same users (mean ± 95% CI half-width):", "",
+                  "| scene | a | b | final alignment | mean alignment (q1-30) | wrong | wrong in q1-10 |",
+                  "|---|---|---|---|---|---|---|"]
+        for c in analysis["comparisons"]:
+            lines.append(f"| {c['scene']} | {c['a']} | {c['b']} | {_fmt(c['final_alignment'])} | "
+                         f"{_fmt(c['mean_alignment'])} | {_fmt(c['wrong'], 2)} | "
+                         f"{_fmt(c['wrong_first10'], 2)} |")
+    if analysis.get("stopping"):
+        lines += ["", "Optimal stopping (epsilon tuned on the first users, tested on the others):", "",
+                  "| scene | query | cost | epsilon | asked at stop | best in hindsight | stop − best "
+                  "| within ±2 | regret (reward) | regret / reward range |",
+                  "|---|---|---|---:|---|---|---|---:|---|---:|"]
+        for s in analysis["stopping"]:
+            lines.append(f"| {s['scene']} | {s['query_type']} | {s['cost']} | {s['epsilon']:.3f} | "
+                         f"{s['asked'][0]:.1f} ± {s['asked'][1]:.1f} | {s['best'][0]:.1f} ± {s['best'][1]:.1f} "
+                         f"| {_fmt(s['asked_minus_best'], 1)} | {s['within_2']:.0%} | "
+                         f"{s['regret'][0]:.3f} ± {s['regret'][1]:.3f} | {s['regret_fraction']:.1%} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(runs: Sequence[dict], meta: dict, out_dir, json_path=None, *,
+                  figures: bool = True) -> list:
+    """Write the results JSON (runs, meta, analysis), the figures and the markdown table.
+
+    Args:
+        runs: run records.
+        meta: the command's settings and timing.
+        out_dir: the output folder.
+        json_path: an extra copy of the JSON (gzip when it ends with .gz).
+        figures: False skips the PNGs (used after Ctrl-C, to save fast).
+
+    Returns:
+        The paths written, the JSON first.
+    """
+    import gzip
+    import json
+    from pathlib import Path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    experiment = meta["experiment"]
+    analysis = analyse(runs, experiment, n_train=meta.get("users")) if runs else dict(
+        conditions=[], comparisons=[])
+    outcomes = {}
+    for s in analysis.get("stopping", []):
+        outcomes[(s["scene"], f"{s['query_type']} {s['cost']}")] = s.pop("_outcome")
+    doc = dict(format=FORMAT, meta=meta, analysis=analysis, runs=list(runs))
+    text = json.dumps(doc, separators=(",", ":"))
+    paths = [_write(out / "results.json", text)]
+    if json_path:
+        jp = Path(json_path)
+        jp.parent.mkdir(parents=True, exist_ok=True)
+        if jp.suffix == ".gz":
+            tmp = jp.with_name(jp.name + ".tmp")
+            with gzip.open(tmp, "wt", compresslevel=9) as fh:
+                fh.write(text)
+            os.replace(tmp, jp)
+            paths.append(jp)
+        else:
+            paths.append(_write(jp, text))
+    summary = dict(format=FORMAT, meta=meta, analysis=analysis)
+    paths.append(_write(out / "summary.json", json.dumps(summary, indent=1)))
+    paths.append(_write(out / "table.md", report_markdown(meta, analysis)))
+    if figures and runs:
+        from easyq_tui import figures as fig
+
+        if experiment == "stopping":
+            paths.append(fig.stopping_figure(outcomes, out / "stopping.png"))
+            paths.append(fig.alignment_figure(runs, out / "alignment.png", title="stopping runs"))
+        else:
+            paths.append(fig.alignment_figure(runs, out / "alignment.png",
+                                              by_variant=experiment == "unknown-delta"))
+            paths.append(fig.wrong_figure(runs, out / "wrong.png"))
+    return paths
+
+
+def _write(path, text: str):
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path
