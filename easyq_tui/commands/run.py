@@ -1,18 +1,170 @@
-"""`easyq run`: not built yet (see the issue that owns it)."""
+"""`easyq run`: an interactive session in the terminal (and the 3D view in the browser).
+
+A new session gets a file under `sessions/` named by date, time and scene; `--session FILE`
+resumes one exactly where it stopped (its configuration comes from the file).
+"""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "(run: not built yet)"
+HELP = "answer easy questions in the terminal; the robot learns what you want"
+
+METHODS = ("information", "volume", "random")
+
+
+def delta_value(text: str) -> float | str:
+    """`--delta`: a number >= 0, or "learn"."""
+    if text == "learn":
+        return "learn"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0 or 'learn', not {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0 or 'learn', not {text!r}")
+    return value
+
+
+def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
+    """--no-viewer, --port, --host (shared with `easyq replay`)."""
+    parser.add_argument("--no-viewer", action="store_true", help="no 3D view in the browser")
+    parser.add_argument("--port", type=int, default=8080, help="viewer port (default 8080; busy: next free)")
+    parser.add_argument("--host", default="127.0.0.1", help="viewer address (default 127.0.0.1, this machine only)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """No arguments yet."""
+    """The session's configuration (new sessions only) and the viewer's address."""
+    parser.add_argument("--scene", help="lds, driver (default), tosser or fetch")
+    parser.add_argument("--session", metavar="PATH", help="resume this session file (or start it there)")
+    parser.add_argument("--method", choices=METHODS, help="how questions are chosen (default information)")
+    kind = parser.add_mutually_exclusive_group()
+    kind.add_argument("--weak", dest="query_type", action="store_const", const="weak",
+                      help="offer 'About Equal' (default)")
+    kind.add_argument("--strict", dest="query_type", action="store_const", const="strict",
+                      help="A or B only")
+    parser.add_argument("--delta", type=delta_value, metavar="D|learn",
+                        help="About-Equal threshold (default 1), or 'learn' it from your answers")
+    parser.add_argument("--cost", type=float, metavar="EPS", help="cost of a question in bits (default 0.1)")
+    parser.add_argument("--pool", type=int, metavar="N", help="trajectories in the pool (default 1000)")
+    parser.add_argument("--seed", type=int, metavar="K", help="seed of the pool and the session (default 0)")
+    add_viewer_arguments(parser)
+
+
+def chosen_config(args: argparse.Namespace) -> dict[str, object]:
+    """The SessionConfig fields the person set on the command line."""
+    given: dict[str, object] = {
+        "scene": args.scene,
+        "methods": None if args.method is None else (args.method,),
+        "query_type": args.query_type,
+        "delta": args.delta,
+        "cost": args.cost,
+        "pool_size": args.pool,
+        "seed": args.seed,
+    }
+    return {name: value for name, value in given.items() if value is not None}
+
+
+FLAGS = {"scene": "--scene", "methods": "--method", "query_type": "--weak/--strict",
+         "delta": "--delta", "cost": "--cost", "pool_size": "--pool", "seed": "--seed"}
+
+
+def check_conflicts(path: object, config: object, given: dict[str, object]) -> None:
+    """Refuse flags that disagree with the configuration stored in a resumed session.
+
+    Raises:
+        EasyqError: one line naming the file, the flag and both values.
+    """
+    from easyq_tui.errors import EasyqError
+
+    for name, value in given.items():
+        stored = getattr(config, name)
+        if name == "delta" and value != "learn" and stored != "learn":
+            same = float(value) == float(stored)  # type: ignore[arg-type]
+        else:
+            same = value == stored
+        if not same:
+            shown = ",".join(stored) if isinstance(stored, tuple) else stored
+            mine = ",".join(value) if isinstance(value, tuple) else value  # type: ignore[arg-type]
+            raise EasyqError(
+                f"{path}: {FLAGS[name]} {mine} conflicts with the session's {name} {shown} "
+                "(a resumed session keeps its own configuration)"
+            )
+
+
+class PoolProgress:
+    """A rich progress bar on stderr, shown only if the pool is really being built."""
+
+    def __init__(self) -> None:
+        self._bar = None
+        self._task = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._bar is None:
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+            self._bar = Progress(
+                "building the trajectory pool", BarColumn(), MofNCompleteColumn(),
+                TimeRemainingColumn(), console=Console(stderr=True), transient=True,
+            )
+            self._bar.start()
+            self._task = self._bar.add_task("pool", total=total)
+        self._bar.update(self._task, completed=done, total=total)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
+def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
+    """Resume `--session` if it exists, else create a new session from the flags."""
+    from pathlib import Path
+
+    from easyq_tui.engine import LoopSession, SessionConfig
+
+    given = chosen_config(args)
+    if args.session is not None and Path(args.session).exists():
+        session = LoopSession.open(args.session, progress=progress)
+        check_conflicts(args.session, session.config, given)
+        return session
+    if "scene" not in given:
+        from easyq_tui.scenes import DEFAULT_SCENE
+
+        given["scene"] = DEFAULT_SCENE
+    return LoopSession.create(SessionConfig(**given), args.session, progress=progress)  # type: ignore[arg-type]
+
+
+def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
+    """The 3D viewer (unstarted), or None with --no-viewer or when it cannot be loaded."""
+    import sys
+
+    if args.no_viewer:
+        return None
+    try:
+        from easyq_tui.viewer import Viewer, host_warning
+    except ImportError as exc:
+        sys.stderr.write(f"easyq: no 3D viewer ({exc}); answering in the terminal only\n")
+        return None
+    warning = host_warning(args.host)
+    if warning:
+        sys.stderr.write(warning + "\n")
+    return Viewer(scene, host=args.host, port=args.port)  # type: ignore[arg-type]
 
 
 def main(args: argparse.Namespace) -> int:
-    """Refuse clearly until the command exists."""
-    from easyq_tui.errors import EasyqError
+    """Open (or create) the session, then run the app until the person quits."""
+    from easyq_tui.tui.app import make_app
 
-    raise EasyqError("'run' is not built yet")
+    progress = PoolProgress()
+    try:
+        session = open_session(args, progress)
+    finally:
+        progress.close()
+    viewer = make_viewer(args, session.scene)  # type: ignore[attr-defined]
+    code = make_app(session, viewer=viewer).run()
+    n = len(session.records)  # type: ignore[attr-defined]
+    print(f"{n} answer{'s' if n != 1 else ''} saved in {session.path}")  # type: ignore[attr-defined]
+    if not session.finished:  # type: ignore[attr-defined]
+        print(f"resume with: easyq run --session {session.path}")  # type: ignore[attr-defined]
+    return 1 if code is None else int(code)

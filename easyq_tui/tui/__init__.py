@@ -1,0 +1,1 @@
+"""The interactive session in the terminal (Textual). Entry point: `make_app`."""

@@ -1,0 +1,1 @@
+"""The screens of the interactive session: question, finish, replay and help."""

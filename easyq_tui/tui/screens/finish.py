@@ -1,0 +1,144 @@
+"""The finish screen: what the robot learned, in words, and the trajectory it would now pick."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from rich.table import Table
+from rich.text import Text
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Vertical, VerticalScroll
+from textual.screen import Screen
+from textual.widgets import Footer, Static
+
+from easyq_tui.tui.messages import BestFound, LearnerFailed
+from easyq_tui.tui.text import COLOR_W_NEG, COLOR_W_POS, shorten, signed_bar, weights_in_words
+
+if TYPE_CHECKING:
+    from easyq_tui.tui.app import EasyqApp
+
+
+def learned_table(names: Sequence[str], mean: np.ndarray, std: np.ndarray) -> Table:
+    """The learned weights from most to least important, each with a phrase.
+
+    Args:
+        names: (d,) feature names.
+        mean: (d,) normalised posterior mean of w.
+        std: (d,) posterior spread.
+
+    Returns:
+        A Rich table: feature, bar, weight ± spread, what it means.
+    """
+    table = Table(box=None, expand=True, padding=(0, 1), show_edge=False)
+    table.add_column("feature", no_wrap=True)
+    table.add_column("less │ more", no_wrap=True, width=13)
+    table.add_column("weight", justify="right", no_wrap=True)
+    table.add_column("what it means", ratio=1)
+    for name, weight, spread, phrase in weights_in_words(names, mean, std):
+        style = "dim" if phrase.startswith("hardly") else (COLOR_W_POS if weight > 0 else COLOR_W_NEG)
+        table.add_row(
+            shorten(name, 22),
+            signed_bar(weight, 1.0, 6),
+            f"{weight:+.2f}±{spread:.2f}",
+            Text(phrase, style=style),
+        )
+    return table
+
+
+def summary_text(n_questions: int, reason: str | None, delta: tuple[float, float] | None) -> str:
+    """How many questions were answered and why the session stopped."""
+    plural = "question" if n_questions == 1 else "questions"
+    lines = [f"You answered [b]{n_questions}[/b] {plural}."]
+    lines.append(f"Stopped because {reason}." if reason else "The session was not finished.")
+    if delta is not None:
+        lines.append(
+            f"Your About-Equal threshold: δ ≈ {delta[0]:.2f} ± {delta[1]:.2f} "
+            "(how close two options must be for you to call them equal)."
+        )
+    return "\n".join(lines)
+
+
+def best_text(names: Sequence[str], index: int, features: np.ndarray) -> str:
+    """The pool trajectory best under the learned reward, with its features."""
+    values = ", ".join(f"{shorten(n, 22)} {v:+.2f}" for n, v in zip(names, features, strict=True))
+    return f"Best trajectory of the pool under what you taught it: [b]#{index}[/b]\n{values}"
+
+
+class FinishScreen(Screen[None]):
+    """What was learned, the number of questions, why it stopped, the best trajectory."""
+
+    BINDINGS = [
+        Binding("r", "replay", "Replay best"),
+        Binding("question_mark", "help", "Help", key_display="?"),
+    ]
+
+    def __init__(self, session: Any) -> None:
+        """Args:
+        session: The finished (or quit) `engine.LoopSession`.
+        """
+        super().__init__()
+        self.session = session
+        self.names = tuple(session.scene.feature_names)
+        self.best: int | None = None
+
+    @property
+    def easyq(self) -> EasyqApp:
+        return self.app  # type: ignore[return-value]
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="finish-body"):
+            yield Static(id="finish-summary")
+            with Vertical(id="learned"):
+                yield Static(id="learned-table")
+            yield Static("Finding the best trajectory…", id="best")
+            yield Static(id="finish-hint")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        session = self.session
+        belief = session.belief()
+        delta = None
+        if belief.delta_mean is not None:
+            delta = (float(belief.delta_mean), float(belief.delta_std or 0.0))
+        self.query_one("#finish-summary", Static).update(
+            summary_text(len(session.records), session.stop_reason, delta)
+        )
+        self.query_one("#learned").border_title = "What the robot learned you want"
+        self.query_one("#learned-table", Static).update(
+            learned_table(self.names, np.asarray(belief.mean), np.asarray(belief.std))
+        )
+        self.query_one("#finish-hint", Static).update(
+            f"Saved to {session.path}\nReplay it with: easyq replay {session.path}   ·   q quits"
+        )
+        self.find_best()
+
+    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    def find_best(self) -> None:
+        """The pool trajectory with the highest reward under the posterior mean."""
+        try:
+            index = int(self.session.best_index())
+            self.post_message(BestFound(index, np.asarray(self.session.pool.features[index])))
+        except Exception as exc:  # noqa: BLE001 - shown, nothing is lost
+            self.post_message(LearnerFailed(str(exc) or type(exc).__name__))
+
+    @on(BestFound)
+    def show_best(self, message: BestFound) -> None:
+        self.best = message.index
+        self.query_one("#best", Static).update(best_text(self.names, message.index, message.features))
+        self.easyq.show_best_in_viewer(message.index)
+
+    @on(LearnerFailed)
+    def best_failed(self, message: LearnerFailed) -> None:
+        self.query_one("#best", Static).update(f"Could not find the best trajectory: {message.error}")
+
+    def action_replay(self) -> None:
+        self.easyq.replay_in_viewer()
+
+    def action_help(self) -> None:
+        from easyq_tui.tui.screens.help import HelpScreen
+
+        self.app.push_screen(HelpScreen())

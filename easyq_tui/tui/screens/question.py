@@ -1,0 +1,292 @@
+"""The question screen: A or B (or About Equal), what differs, what the robot believes.
+
+The learner's work (posterior update, choosing the next pair) runs in one thread worker at a
+time (group "learner"); it ends by posting `QuestionReady`. Answer keys are ignored while a
+question is being computed, so every answer belongs to the question the person saw.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING, Any
+
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.reactive import reactive
+from textual.screen import Screen
+from textual.widgets import Footer, Static
+
+from easyq_tui.tui.messages import (
+    AnswerGiven,
+    AnswerRecorded,
+    AnswerUndone,
+    LearnerFailed,
+    QuestionReady,
+    SessionFinished,
+)
+from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
+from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
+
+if TYPE_CHECKING:
+    from easyq_tui.tui.app import EasyqApp
+
+ANSWER_ACTIONS = frozenset({"answer", "undo", "finish"})
+"""Actions refused while the learner is busy."""
+
+STOP_REASON_THEOREM = "the best question was no longer worth its cost (Theorem 3)"
+STOP_REASON_PERSON = "you chose to finish"
+
+METHOD_WORDS = {
+    "information": "information gain",
+    "volume": "volume removal",
+    "random": "random questions",
+}
+
+
+def prediction_text(question: Any) -> str:
+    """The expected information of a question and the predicted chance of each answer."""
+    probs = question.probs
+    parts = [f"[{COLOR_A}]A[/] {percent(probs.get('A', 0.0))}", f"[{COLOR_B}]B[/] {percent(probs.get('B', 0.0))}"]
+    if question.weak:
+        parts.append(f"About equal {percent(probs.get('equal', 0.0))}")
+    return (
+        f"Expected information [b]{question.info_gain:.2f} bits[/b]   "
+        f"Predicted answer: {'  '.join(parts)}"
+    )
+
+
+def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(bits, costs) of each answered question, from the session's records."""
+    return (
+        tuple(float(r.info_gain) for r in records),
+        tuple(float(r.cost) for r in records),
+    )
+
+
+class QuestionScreen(Screen[None]):
+    """Asks one question at a time and sends the answers to the `LoopSession`."""
+
+    BINDINGS = [
+        Binding("1", "answer('A')", "A"),
+        Binding("2", "answer('B')", "B"),
+        Binding("equals_sign", "answer('equal')", "About equal", key_display="="),
+        Binding("0", "answer('equal')", "About equal", show=False),
+        Binding("r", "replay", "Replay"),
+        Binding("u", "undo", "Undo"),
+        Binding("s", "finish", "Finish"),
+        Binding("question_mark", "help", "Help", key_display="?"),
+    ]
+
+    busy: reactive[bool] = reactive(True, bindings=True)
+    """True while the learner computes; answer keys are ignored then."""
+
+    def __init__(self, session: Any) -> None:
+        """Args:
+        session: The `engine.LoopSession` to ask for.
+        """
+        super().__init__()
+        self.session = session
+        self.question: Any = None
+        """The question on screen (an `engine.Question`), None while none is shown."""
+        self.shown_at = time.monotonic()
+        self.names = tuple(session.scene.feature_names)
+
+    @property
+    def easyq(self) -> EasyqApp:
+        return self.app  # type: ignore[return-value]
+
+    def compose(self) -> ComposeResult:
+        yield Static(id="status")
+        with Vertical(id="question-panel"):
+            yield FeatureTable(id="features")
+            yield Static(id="prediction")
+        with Horizontal(id="lower"):
+            yield BeliefPanel(id="belief")
+            yield InfoHistory(id="history")
+        yield StoppingPanel(id="stopping")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one("#belief").border_title = "What the robot thinks you want"
+        self.query_one("#history").border_title = "Bits per question"
+        self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
+        self._set_busy("Choosing the first question…")
+        self.compute_question()
+
+    # ---- keys ---------------------------------------------------------------------------
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """Hide About Equal on strict questions; grey out answers while computing."""
+        if action == "answer" and parameters == ("equal",):
+            if self.question is not None and not self.question.weak:
+                return False
+        if action in ANSWER_ACTIONS and self.busy:
+            return None
+        return True
+
+    def action_answer(self, answer: str) -> None:
+        """A key answered the question on screen."""
+        self.post_message(AnswerGiven(answer))
+
+    def action_replay(self) -> None:
+        """Play both options again in the viewer."""
+        self.easyq.replay_in_viewer()
+
+    def action_undo(self) -> None:
+        """Take back the last answer and ask its question again."""
+        if self.busy:
+            return
+        if not self.session.records:
+            self.notify("Nothing to undo yet.", timeout=3)
+            return
+        self._set_busy("Undoing the last answer…")
+        self.undo_answer()
+
+    def action_finish(self) -> None:
+        """Stop asking and show what the robot learned."""
+        if self.busy:
+            return
+        worth = self.question is None or self.question.worth_asking
+        self._set_busy("Finishing…")
+        self.finish_session(STOP_REASON_PERSON if worth else STOP_REASON_THEOREM)
+
+    def action_help(self) -> None:
+        from easyq_tui.tui.screens.help import HelpScreen
+
+        self.app.push_screen(HelpScreen())
+
+    # ---- workers (the only place the learner runs) --------------------------------------
+
+    def _post_question(self) -> None:
+        """Compute the next question and post it; runs inside a learner worker."""
+        question = self.session.next_question()
+        learner = question.learner if question is not None else None
+        belief = self.session.belief(learner)
+        bits, costs = answer_history(self.session.records)
+        self.post_message(QuestionReady(question, belief, bits, costs))
+
+    def _guarded(self, job: Any) -> None:
+        """Run `job` and report any failure as a message instead of killing the app."""
+        try:
+            job()
+        except Exception as exc:  # noqa: BLE001 - shown to the person, the file is intact
+            self.post_message(LearnerFailed(str(exc) or type(exc).__name__))
+
+    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    def compute_question(self) -> None:
+        """Choose the question to ask now (resume: the same one it would have asked)."""
+        self._guarded(self._post_question)
+
+    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    def record_answer(self, answer: str, seconds: float) -> None:
+        """Update the posterior with an answer (saved by the session), then choose the next."""
+
+        def job() -> None:
+            record = self.session.answer(answer, seconds)
+            self.post_message(AnswerRecorded(record))
+            self._post_question()
+
+        self._guarded(job)
+
+    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    def undo_answer(self) -> None:
+        """Remove the last answer (saved), then show its question again."""
+
+        def job() -> None:
+            self.post_message(AnswerUndone(self.session.undo()))
+            self._post_question()
+
+        self._guarded(job)
+
+    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    def finish_session(self, reason: str) -> None:
+        """Mark the session finished (saved)."""
+
+        def job() -> None:
+            self.session.finish(reason)
+            self.post_message(SessionFinished(reason))
+
+        self._guarded(job)
+
+    # ---- messages (display only) ---------------------------------------------------------
+
+    @on(AnswerGiven)
+    def send_answer(self, message: AnswerGiven) -> None:
+        """Hand a valid answer to the learner; ignore it while busy or when not offered."""
+        question = self.question
+        if self.busy or question is None:
+            return
+        if message.answer == "equal" and not question.weak:
+            return
+        seconds = time.monotonic() - self.shown_at
+        self._set_busy(f"Recorded {message.answer}. Choosing the next question…")
+        self.record_answer(message.answer, seconds)
+
+    @on(QuestionReady)
+    def show_question(self, message: QuestionReady) -> None:
+        """Display the question the learner chose (or move on to the finish screen)."""
+        question = message.question
+        if question is None:
+            self.easyq.show_finish()
+            return
+        self.question = question
+        panel = self.query_one("#question-panel")
+        panel.border_title = (
+            f"Question {question.number} — A: trajectory #{question.i} · B: trajectory #{question.j}"
+        )
+        panel.border_subtitle = "1 = A   2 = B" + ("   = About equal" if question.weak else "")
+        self.query_one(FeatureTable).show(self.names, question.features_a, question.features_b)
+        self.query_one("#prediction", Static).update(prediction_text(question))
+        self.query_one(BeliefPanel).show(self.names, message.belief)
+        self.query_one("#belief").border_subtitle = f"after {message.belief.n_answers} answers"
+        self.query_one(InfoHistory).show(message.history, message.costs)
+        self.query_one(StoppingPanel).show(
+            question.info_gain, question.cost, question.stop_value, question.worth_asking
+        )
+        panel.loading = False
+        self.busy = False
+        self._show_status()
+        self.easyq.show_question_in_viewer(question)
+        self.shown_at = time.monotonic()
+        self.call_after_refresh(self.easyq.question_drawn, question.number)
+
+    @on(AnswerRecorded)
+    def answer_saved(self, message: AnswerRecorded) -> None:
+        """Nothing to compute: the next question follows from the same worker."""
+
+    @on(AnswerUndone)
+    def answer_undone(self, message: AnswerUndone) -> None:
+        if message.record is not None:
+            self.notify(f"Took back answer {message.record.number} ({message.record.answer}).", timeout=3)
+
+    @on(SessionFinished)
+    def session_finished(self, message: SessionFinished) -> None:
+        self.easyq.show_finish()
+
+    @on(LearnerFailed)
+    def learner_failed(self, message: LearnerFailed) -> None:
+        """Show the failure; the session file holds every answer up to the last one saved."""
+        self.query_one("#question-panel").loading = False
+        self.busy = False
+        self.notify(message.error, title="Could not continue", severity="error", timeout=10)
+
+    # ---- helpers -----------------------------------------------------------------------
+
+    def _set_busy(self, text: str) -> None:
+        self.busy = True
+        self.query_one("#question-panel").loading = True
+        self.query_one(StoppingPanel).clear(text)
+
+    def _show_status(self) -> None:
+        config = self.session.config
+        parts = []
+        if self.question is not None:
+            parts.append(f"[b]Question {self.question.number}[/b]")
+        parts.append(METHOD_WORDS.get(self.question.method if self.question else "", ""))
+        weak = self.question.weak if self.question is not None else config.query_type == "weak"
+        parts.append("About Equal offered" if weak else "strict: A or B")
+        url = self.easyq.viewer_url
+        parts.append(f"3D view: [u]{url}[/u]" if url else "no 3D view")
+        self.query_one("#status", Static).update("  ·  ".join(p for p in parts if p))

@@ -1,0 +1,129 @@
+"""Replay: step through an answered session read-only, question by question (← / →)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.reactive import reactive
+from textual.screen import Screen
+from textual.widgets import Footer, Static
+
+from easyq_tui.tui.screens.question import answer_history
+from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
+from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory
+
+if TYPE_CHECKING:
+    from easyq_tui.tui.app import EasyqApp
+
+ANSWER_WORDS = {"A": f"[{COLOR_A}]A[/]", "B": f"[{COLOR_B}]B[/]", "equal": "About equal"}
+
+
+def record_text(record: Any) -> str:
+    """What was asked and answered: the expected information, predictions and the answer."""
+    probs = record.probs
+    predicted = f"[{COLOR_A}]A[/] {percent(probs.get('A', 0.0))}  [{COLOR_B}]B[/] {percent(probs.get('B', 0.0))}"
+    if record.weak:
+        predicted += f"  About equal {percent(probs.get('equal', 0.0))}"
+    return (
+        f"Answer: [b]{ANSWER_WORDS.get(record.answer, record.answer)}[/b] after {record.seconds:.1f} s   "
+        f"Expected information {record.info_gain:.2f} bits   Predicted: {predicted}"
+    )
+
+
+class ReplayScreen(Screen[None]):
+    """One answered question at a time and how the belief moved with its answer."""
+
+    BINDINGS = [
+        Binding("left", "step(-1)", "Previous"),
+        Binding("right", "step(1)", "Next"),
+        Binding("home", "go(0)", "First", show=False),
+        Binding("end", "go(-1)", "Last", show=False),
+        Binding("r", "replay", "Replay"),
+        Binding("question_mark", "help", "Help", key_display="?"),
+    ]
+
+    index: reactive[int] = reactive(0, init=False)
+    """0-based index of the record on screen."""
+
+    def __init__(self, session: Any) -> None:
+        """Args:
+        session: An `engine.LoopSession` opened read-only.
+        """
+        super().__init__()
+        self.session = session
+        self.names = tuple(session.scene.feature_names)
+
+    @property
+    def easyq(self) -> EasyqApp:
+        return self.app  # type: ignore[return-value]
+
+    def compose(self) -> ComposeResult:
+        yield Static(id="status")
+        with Vertical(id="question-panel"):
+            yield FeatureTable(id="features")
+            yield Static(id="prediction")
+        with Horizontal(id="lower"):
+            yield BeliefPanel(id="belief")
+            yield InfoHistory(id="history")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one("#belief").border_title = "Belief after this answer"
+        self.query_one("#history").border_title = "Bits per question"
+        self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
+        if not self.session.records:
+            self.query_one("#status", Static).update(
+                f"{self.session.path}: no answered questions to replay."
+            )
+            return
+        self._show(0)
+
+    def action_step(self, step: int) -> None:
+        self.action_go(self.index + step)
+
+    def action_go(self, index: int) -> None:
+        n = len(self.session.records)
+        if n:
+            self.index = min(max(index if index >= 0 else n + index, 0), n - 1)
+
+    def watch_index(self, index: int) -> None:
+        self._show(index)
+
+    def action_replay(self) -> None:
+        self.easyq.replay_in_viewer()
+
+    def action_help(self) -> None:
+        from easyq_tui.tui.screens.help import HelpScreen
+
+        self.app.push_screen(HelpScreen())
+
+    def _show(self, k: int) -> None:
+        """Display record `k`: a lookup of stored data, nothing recomputed."""
+        record = self.session.records[k]
+        i, j = record.pair
+        panel = self.query_one("#question-panel")
+        panel.border_title = f"Question {record.number} — A: trajectory #{i} · B: trajectory #{j}"
+        self.query_one(FeatureTable).show(
+            self.names, np.asarray(record.features_a), np.asarray(record.features_b)
+        )
+        self.query_one("#prediction", Static).update(record_text(record))
+        previous = self.session.belief_after(k - 1).mean if k > 0 else None
+        self.query_one(BeliefPanel).show(self.names, self.session.belief_after(k), previous=previous)
+        bits, costs = answer_history(self.session.records[: k + 1])
+        self.query_one(InfoHistory).show(bits, costs)
+        self._show_status()
+        self.easyq.show_record_in_viewer(record)
+
+    def _show_status(self) -> None:
+        n = len(self.session.records)
+        url = self.easyq.viewer_url
+        parts = [
+            f"[b]Replay[/b] {self.index + 1}/{n}" if n else "[b]Replay[/b]",
+            str(self.session.path),
+            f"3D view: [u]{url}[/u]" if url else "no 3D view",
+        ]
+        self.query_one("#status", Static).update("  ·  ".join(parts))
