@@ -344,12 +344,10 @@ def next_step(session: LoopSession, *, ranking: bool = True) -> StudyStep:
         return StudyStep("ranking")
     if pending_items(session):
         return StudyStep("items")
-    if not session.finished and session.next_question() is not None:
+    if not session.finished and not session.exhausted:
         return StudyStep("question")
     final = meta.get("final")
-    if final is not None and final.get("rating") is None and final.get("skipped") is None:
-        return StudyStep("final")
-    if final is None and final_is_tractable(session.scene):
+    if final is None or (final.get("rating") is None and final.get("skipped") is None):
         return StudyStep("final")
     return StudyStep("done")
 

@@ -1,18 +1,108 @@
-"""`easyq study`: not built yet (see the issue that owns it)."""
+"""`easyq study`: run the paper's user study (H4, H5) with one participant."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "(study: not built yet)"
+HELP = "user study: 15 volume-removal + 15 information-gain questions, blind, with the paper's items"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """No arguments yet."""
+    """`--scene S --participant ID [--questions 30] [--session PATH] [--no-viewer] [--port P]`."""
+    parser.add_argument("--scene", default=None, help="lds, driver, tosser or fetch (default: driver)")
+    parser.add_argument("--participant", metavar="ID", default=None,
+                        help="the participant's id (needed for a new study; kept in the session)")
+    parser.add_argument("--questions", type=int, default=30, metavar="N",
+                        help="questions in total, half per method (default: 30, as in the paper)")
+    parser.add_argument("--session", metavar="PATH", default=None,
+                        help="session file: resumed when it exists, created otherwise "
+                             "(default: sessions/study-<scene>-<participant>-<time>.json)")
+    parser.add_argument("--no-viewer", action="store_true", help="do not start the 3D viewer")
+    parser.add_argument("--port", type=int, default=8080, help="viewer port (default: 8080)")
+    parser.add_argument("--no-ranking", action="store_true",
+                        help="skip the optional first step (ranking the features)")
+    parser.add_argument("--pool", type=int, default=1000, metavar="N",
+                        help="trajectories in the pool (default: 1000; every participant of a "
+                             "study must use the same)")
+    parser.add_argument("--samples", type=int, default=100, metavar="M",
+                        help="posterior samples per method (default: 100)")
+    parser.add_argument("--final-budget", type=int, default=400, metavar="N",
+                        help="simulations per method to refine the final trajectories (default: 400)")
+
+
+def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, ANN201
+    """The study session the arguments name: resumed when its file exists, new otherwise.
+
+    Raises:
+        EasyqError: bad arguments, or a session that is not this participant's study.
+    """
+    from pathlib import Path
+
+    import numpy as np
+
+    from easyq_tui import scenes, study
+    from easyq_tui.engine import LoopSession
+    from easyq_tui.errors import EasyqError
+
+    path = Path(args.session) if args.session else None
+    if path is not None and path.exists():
+        session = LoopSession.open(path, progress=progress)
+        meta = study.study_meta(session)
+        if session.config.mode != "study":
+            raise EasyqError(f"{path}: not a study session (resume it with 'easyq run --session')")
+        if args.participant is not None and meta.get("participant") != args.participant.strip():
+            raise EasyqError(f"{path}: belongs to participant {meta.get('participant')!r}, "
+                             f"not {args.participant!r}")
+        if args.scene is not None and args.scene != session.config.scene:
+            raise EasyqError(f"{path}: is a {session.config.scene} study, not {args.scene}")
+        return session
+    if args.participant is None:
+        raise EasyqError("a new study needs --participant ID")
+    participant = study.check_participant(args.participant)
+    scene = args.scene or scenes.DEFAULT_SCENE
+    if scene not in scenes.names():
+        raise EasyqError(f"unknown scene {scene!r} (choose from {', '.join(scenes.names())})")
+    seed = study.participant_seed(participant, scene)
+    config = study.study_config(scene, args.questions, np.random.default_rng(seed),
+                                pool_size=args.pool, n_samples=args.samples)
+    if path is None:
+        import time
+
+        from easyq_tui import locations
+
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in participant)
+        path = locations.sessions_dir() / f"study-{scene}-{safe}-{stamp}.json"
+    session = LoopSession.create(config, path, progress=progress)
+    study.update_meta(session, participant=participant, seed=seed, questions=args.questions)
+    return session
 
 
 def main(args: argparse.Namespace) -> int:
-    """Refuse clearly until the command exists."""
-    from easyq_tui.errors import EasyqError
+    """Create or resume the session, start the viewer, run the study screens."""
+    import sys
 
-    raise EasyqError("'study' is not built yet")
+    from easyq_tui.tui.study import StudyApp
+
+    def progress(done: int, total: int) -> None:
+        sys.stderr.write(f"\rbuilding the pool: {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+
+    session = open_or_create(args, progress)
+    viewer = None
+    if not args.no_viewer:
+        from easyq_tui.viewer import Viewer
+
+        viewer = Viewer(session.scene, port=args.port)
+        viewer.start()
+    try:
+        app = StudyApp(session, viewer=viewer, ranking=not args.no_ranking,
+                       final_evaluations=args.final_budget)
+        app.run()
+    finally:
+        if viewer is not None:
+            viewer.stop()
+    step = "complete" if session.finished else "saved; resume with --session"
+    print(f"study {step}: {session.path}")
+    return 0
