@@ -15,7 +15,7 @@ from numba import njit, prange
 # ---- posterior ------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _softplus(z: float) -> float:
     if z > 0.0:
         return z + math.log1p(math.exp(-z))
@@ -104,3 +104,208 @@ def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  
                 lp[ch] = lq
                 acc[ch] += 1
     return acc.sum()
+
+
+# ---- best_pair ------------------------------------------------------------------------------
+# Rewards are exponentiated once per (trajectory, sample): a = exp(R - c), with c the midpoint of
+# the sample's reward range, so a is in [e^-h, e^h] for the half-range h. Per (pair, sample) the
+# strict kernel then needs one division, and sum_w log(a_i + a_j) is a product of `chunk` factors
+# per log (chunk is chosen so a chunk's product cannot under- or overflow).
+
+LN2 = math.log(2.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _binary_entropy(p: float) -> float:
+    if p <= 0.0 or p >= 1.0:
+        return 0.0
+    return -p * math.log(p) - (1.0 - p) * math.log(1.0 - p)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _xlogx(p: float) -> float:
+    if p <= 0.0:
+        return 0.0
+    return p * math.log(p)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _atanh_series(u2: float) -> float:
+    """atanh(u) / u = sum_k u^2k / (2k + 1) for u^2 <= 1/9 (10 terms: rel. error < 2e-10)."""
+    acc = 0.05263157894736842
+    acc = acc * u2 + 0.058823529411764705
+    acc = acc * u2 + 0.06666666666666667
+    acc = acc * u2 + 0.07692307692307693
+    acc = acc * u2 + 0.09090909090909091
+    acc = acc * u2 + 0.1111111111111111
+    acc = acc * u2 + 0.14285714285714285
+    acc = acc * u2 + 0.2
+    acc = acc * u2 + 0.3333333333333333
+    acc = acc * u2 + 1.0
+    return acc
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _strict_sums(ai, aj, ari, arj, k0: int, k1: int):  # noqa: ANN202
+    """sum_k p_k, sum_k (a log a + b log b)_k / s_k and prod_k s_k over samples k0..k1-1."""
+    psum = 0.0
+    tsum = 0.0
+    prod = 1.0
+    for k in range(k0, k1):
+        s = ai[k] + aj[k]
+        inv = 1.0 / s
+        psum += ai[k] * inv
+        tsum += (ari[k] + arj[k]) * inv
+        prod *= s
+    return psum, tsum, prod
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int) -> float:
+    """Information gain (bits, objective 0) or volume removal (1) of one strict pair.
+
+    With s = a + b and p = a / s, the human's entropy H(p) = log s - (a log a + b log b) / s
+    (log a = R - c is known), so sum_w log s is the log of a product (Eq. 6's second term).
+    """
+    m = ai.shape[0]
+    if chunk >= m:
+        psum, tsum, prod = _strict_sums(ai, aj, ari, arj, 0, m)
+        lsum = math.log(prod)
+    else:
+        psum = 0.0
+        tsum = 0.0
+        lsum = 0.0
+        for k0 in range(0, m, chunk):
+            p_, t_, prod = _strict_sums(ai, aj, ari, arj, k0, min(k0 + chunk, m))
+            psum += p_
+            tsum += t_
+            lsum += math.log(prod)
+    pbar = psum / m
+    if objective == 1:
+        return 2.0 * pbar * (1.0 - pbar)
+    ig = (_binary_entropy(pbar) - (lsum - tsum) / m) / LN2
+    return max(ig, 0.0)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, objective: int) -> float:
+    """Information gain (bits, objective 0) or volume removal (1) of one weak pair.
+
+    With D = e^delta: P_A = a / (a + D b), P_B = b / (b + D a), P_E = (D^2 - 1) P_A P_B, and
+    H = (1 - P_B)(log s_A - log a) + (1 - P_A)(log s_B - log b) - P_E log(D^2 - 1).
+    log s_A = max(log a, log D b) + log1p(min / max), the log1p from a short series, so the
+    loop has no library calls and vectorises.
+    """
+    m = ai.shape[0]
+    pa_sum = 0.0
+    pb_sum = 0.0
+    h_sum = 0.0
+    for k in range(m):
+        a = ai[k]
+        b = aj[k]
+        db = dd[k] * b
+        da = dd[k] * a
+        sa = a + db
+        sb = b + da
+        if objective == 1:
+            q = 1.0 / (sa * sb)
+            pa_sum += a * sb * q
+            pb_sum += b * sa * q
+            continue
+        ma = max(a, db)
+        mb = max(b, da)
+        # One division for 1/s_A, 1/s_B and the two series arguments.
+        ga = sa * (ma + sa)
+        gb = sb * (mb + sb)
+        q = 1.0 / (ga * gb)
+        qa = gb * q
+        qb = ga * q
+        pa = a * (ma + sa) * qa
+        pb = b * (mb + sb) * qb
+        # t = min / max in [0, 1]; u = t / (2 + t) = min / (max + s).
+        ua = (sa - ma) * sa * qa
+        ub = (sb - mb) * sb * qb
+        # log s = log max + 2 atanh(u) (= log(1 + min / max)), from a short series.
+        lsa = max(ri[k], rj[k] + dl[k]) + 2.0 * ua * _atanh_series(ua * ua)
+        lsb = max(rj[k], ri[k] + dl[k]) + 2.0 * ub * _atanh_series(ub * ub)
+        pe = e1[k] * pa * pb
+        h_sum += (1.0 - pb) * (lsa - ri[k]) + (1.0 - pa) * (lsb - rj[k]) - pe * le[k]
+        pa_sum += pa
+        pb_sum += pb
+    pa_bar = pa_sum / m
+    pb_bar = pb_sum / m
+    pe_bar = max(1.0 - pa_bar - pb_bar, 0.0)
+    if objective == 1:
+        return 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
+    h_robot = -(_xlogx(pa_bar) + _xlogx(pb_bar) + _xlogx(pe_bar))
+    return max((h_robot - h_sum / m) / LN2, 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pair_cost(i: int, j: int, n: int, mode: int, eps: float, feats, cost_vec) -> float:
+    """c(Q) of pair (i, j): 0 none, 1 constant, 2 interpretability (Eq. 9), 3 precomputed."""
+    if mode == 0:
+        return 0.0
+    if mode == 1:
+        return eps
+    if mode == 2:
+        top1 = -1.0
+        top2 = 0.0
+        for c in range(feats.shape[1]):
+            v = abs(feats[i, c] - feats[j, c])
+            if v > top1:
+                top2 = max(top1, 0.0)
+                top1 = v
+            elif v > top2:
+                top2 = v
+        if feats.shape[1] == 1:
+            top2 = 0.0
+        return eps - top1 + top2
+    return cost_vec[i * n - (i * (i + 1)) // 2 + (j - i - 1)]
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def best_pairs(a, r, weak, dd, dl, e1, le, chunk, objective, cost_mode, eps, feats, cost_vec,
+               ex_ptr, ex_idx, out_val, out_j):  # noqa: ANN001, ANN201
+    """For each row i, the best j > i: fills out_val[i], out_j[i] (-1 if every j is excluded).
+
+    Args:
+        a: (N, M) exp(R - c) per trajectory and sample.
+        r: (N, M) R - c.
+        weak: whether the query is weak (About Equal offered).
+        dd, dl, e1, le: (M,) e^delta, delta, e^{2 delta} - 1 and log(e^{2 delta} - 1) (0 if delta = 0).
+        chunk: samples per product in the strict kernel.
+        objective: 0 information gain (bits), 1 volume removal.
+        cost_mode, eps, feats, cost_vec: see `_pair_cost`.
+        ex_ptr, ex_idx: excluded j > i per row, CSR with sorted indices.
+    """
+    n = a.shape[0]
+    ar = a * r
+    for f in prange((n + 1) // 2):
+        # Fold row f with row n - 1 - f so that both threads get the same amount of work.
+        for side in range(2):
+            i = np.int64(f) if side == 0 else np.int64(n - 1) - np.int64(f)
+            if side == 1 and i == np.int64(f):
+                break
+            best = -1e300
+            bj = -1
+            p = ex_ptr[i]
+            pend = ex_ptr[i + 1]
+            ai = a[i]
+            ri = r[i]
+            ari = ar[i]
+            for j in range(i + 1, n):
+                while p < pend and ex_idx[p] < j:
+                    p += 1
+                if p < pend and ex_idx[p] == j:
+                    continue
+                if weak:
+                    v = _pair_weak(ai, a[j], ri, r[j], dd, dl, e1, le, objective)
+                else:
+                    v = _pair_strict(ai, a[j], ari, ar[j], chunk, objective)
+                v -= _pair_cost(i, j, n, cost_mode, eps, feats, cost_vec)
+                if v > best:
+                    best = v
+                    bj = j
+            out_val[i] = best
+            out_j[i] = bj
