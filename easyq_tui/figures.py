@@ -100,7 +100,7 @@ def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
     """
     scenes = _scenes(runs)
     groups = group(runs)
-    fig, axes = _axes(len(scenes))
+    fig, axes = _axes(len(scenes), height=4.6)
     for ax, scene in zip(axes[0], scenes, strict=True):
         for key, rs in groups.items():
             if key[0] != scene:
@@ -114,7 +114,7 @@ def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
         ax.set_xlabel("question number")
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6, loc="upper right")
+        ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.18), frameon=False)
     axes[0][0].set_ylabel("wrong-answer ratio")
     fig.tight_layout()
     return _save(fig, path)

@@ -159,7 +159,10 @@ def run_one(spec: RunSpec) -> dict:
     weak = spec.query_type == "weak"
     delta = _model_delta(spec, user)
     config = posterior.SamplerConfig(n_samples=spec.n_samples)
-    samples = posterior.prior_samples(d, rng, config)
+    if delta == "learn":
+        samples = posterior.prior_samples(d, rng, config, learn_delta=True)
+    else:
+        samples = posterior.prior_samples(d, rng, config)
     cost = None
     if spec.experiment == "stopping":
         from easyq_tui.stopping import Cost
@@ -473,7 +476,7 @@ def converged_index(m: np.ndarray, window: float = WINDOW) -> int:
     m = np.asarray(m, float)
     for i in range(2, len(m)):
         trio = m[i - 2:i + 1]
-        if trio.max() - trio.min() <= window:
+        if trio.max() - trio.min() <= window + 1e-9:  # inclusive, robust to rounding
             return i
     return len(m) - 1
 
@@ -716,7 +719,7 @@ def report_markdown(meta: dict, analysis: dict) -> str:
                      f"| {w:.2f} | {e:.2f} |")
     if analysis["comparisons"]:
         lines += ["", "Paired differences a − b over the same users (mean ± 95% CI half-width):", "",
-                  "| scene | a | b | final alignment | mean alignment (q1-30) | wrong | wrong in q1-10 |",
+                  "| scene | a | b | final alignment | mean alignment over questions | wrong | wrong in q1-10 |",
                   "|---|---|---|---|---|---|---|"]
         for c in analysis["comparisons"]:
             lines.append(f"| {c['scene']} | {c['a']} | {c['b']} | {_fmt(c['final_alignment'])} | "

@@ -1,0 +1,141 @@
+"""Small simulated runs end to end: determinism across backends, answer bookkeeping, the CLI."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from easyq_tui import simulate
+from easyq_tui.cli import main as cli_main
+
+POOL = 40
+
+
+def _specs(experiment="alignment", users=2, queries=4, **kw):
+    return simulate.plan(experiment, kw.pop("scenes", ["driver"]),
+                         kw.pop("methods", ["information", "volume", "random"]),
+                         kw.pop("query_types", ["strict", "weak"]), users, queries,
+                         pool_size=POOL, **kw)
+
+
+@pytest.fixture(scope="module")
+def in_process_runs():
+    return simulate.execute(_specs(), workers=0).runs
+
+
+def test_runs_have_the_documented_fields(in_process_runs):
+    assert len(in_process_runs) == 12
+    r = in_process_runs[0]
+    for k in ("scene", "method", "query_type", "user", "true_w", "alignment", "wrong",
+              "about_equal", "info_gain", "pair"):
+        assert k in r
+    assert all(len(r[k]) == 4 for k in ("alignment", "wrong", "about_equal", "info_gain", "pair"))
+    assert np.isclose(np.linalg.norm(r["true_w"]), 1.0, atol=1e-5)
+    # strict questions never get About Equal; asked pairs never repeat
+    for run in in_process_runs:
+        if run["query_type"] == "strict":
+            assert sum(run["about_equal"]) == 0
+        assert len({tuple(p) for p in run["pair"]}) == len(run["pair"])
+
+
+@pytest.mark.slow
+def test_local_processes_match_in_process(in_process_runs):
+    out = simulate.execute(_specs(), workers=2)
+    assert not out.failed
+    assert json.dumps(out.runs) == json.dumps(in_process_runs)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_matches_local(in_process_runs):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        out = simulate.execute(_specs(), scheduler=cluster.scheduler_address)
+    assert not out.failed
+    assert json.dumps(out.runs) == json.dumps(in_process_runs)
+
+
+def test_wrong_answers_are_counted_from_the_true_reward_and_about_equal_is_never_wrong():
+    from easyq_tui.pool import load_pool
+
+    runs = simulate.execute(_specs(users=4, queries=8, methods=["volume"],
+                                   query_types=["weak"]), workers=0).runs
+    features = load_pool("driver", POOL, 0).features
+    n_wrong = n_equal = 0
+    for r in runs:
+        w = np.array(r["true_w"])
+        for (i, j), ans, wrong, eq in zip(r["pair"], r["answer"], r["wrong"], r["about_equal"],
+                                          strict=True):
+            x = w @ (features[i] - features[j])
+            assert eq == (ans == 2)
+            expected = (ans == 0 and x < 0) or (ans == 1 and x > 0)
+            assert wrong == int(expected)
+            if eq:
+                assert wrong == 0
+            n_wrong += wrong
+            n_equal += eq
+    assert n_wrong > 0 and n_equal > 0  # the check above saw both kinds
+
+
+def test_discarding_about_equal_keeps_the_question_out_of_the_pool():
+    runs = simulate.execute(_specs("about-equal", users=3, queries=8, methods=["volume"]),
+                            workers=0).runs
+    assert {r["variant"] for r in runs} == {"use", "discard"}
+    for r in runs:
+        assert len({tuple(p) for p in r["pair"]}) == 8
+
+
+def test_cli_writes_json_figures_and_table(tmp_path):
+    out = tmp_path / "out"
+    rc = cli_main(["simulate", "--scene", "driver", "--methods", "information,volume",
+                   "--query-type", "strict,weak", "--users", "2", "--queries", "3",
+                   "--pool", str(POOL), "--workers", "0", "--out", str(out),
+                   "--json", str(tmp_path / "r.json.gz")])
+    assert rc == 0
+    doc = json.loads((out / "results.json").read_text())
+    with gzip.open(tmp_path / "r.json.gz", "rt") as fh:
+        assert json.load(fh)["runs"] == doc["runs"]
+    assert len(doc["runs"]) == 8 and doc["meta"]["finished_runs"] == 8
+    for name in ("alignment.png", "wrong.png", "table.md", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    table = (out / "table.md").read_text()
+    assert "information weak" in table and "volume strict" in table and "95% CI" in table
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--scene", "nowhere"], "unknown scene 'nowhere'"),
+    (["--methods", "information,guess"], "unknown method 'guess'"),
+    (["--query-type", "loose"], "unknown query type 'loose'"),
+    (["--users", "0"], "--users must be at least 1"),
+])
+def test_cli_bad_input_is_one_line_exit_2(tmp_path, argv, message):
+    proc = subprocess.run([sys.executable, "-m", "easyq_tui", "simulate", "--out", str(tmp_path),
+                           *argv], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_finished_runs_and_exits_130(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "easyq_tui", "simulate", "--scene", "driver",
+                             "--users", "200", "--queries", "10", "--pool", str(POOL),
+                             "--workers", "0", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "COLUMNS": "100"})
+    time.sleep(12)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["meta"]["interrupted"] is True
+    assert 0 < doc["meta"]["finished_runs"] < doc["meta"]["planned_runs"] == 1200
+    assert len(doc["runs"]) == doc["meta"]["finished_runs"]
