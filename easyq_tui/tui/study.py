@@ -111,6 +111,8 @@ class StudyApp(App[int]):
         self.final_evaluations = final_evaluations
         self.steps: list[str] = []
         """Every step shown, in order (for tests and the log)."""
+        self.errors: list[str] = []
+        """Every failure shown to the participant."""
 
     def on_mount(self) -> None:
         self.advance()
@@ -180,7 +182,12 @@ class _StudyScreen(Screen[None]):
 
     @on(StudyFailed)
     def failed(self, message: StudyFailed) -> None:
+        self.study_app.errors.append(message.error)
         self.notify(message.error, title="Could not continue", severity="error", timeout=15)
+        self.after_failure()
+
+    def after_failure(self) -> None:
+        """Let the participant carry on where that is possible."""
 
 
 # ---- 1. feature ranking ------------------------------------------------------------------
@@ -391,11 +398,13 @@ class StudyQuestionScreen(_StudyScreen):
     def answer_saved(self, message: StudyAnswerSaved) -> None:
         self._ask_easy()
 
-    @on(StudyFailed)
-    def failed(self, message: StudyFailed) -> None:
-        super().failed(message)
-        if self.question is not None:
-            self.phase = "answer"
+    def after_failure(self) -> None:
+        if study.pending_items(self.session):
+            self._ask_easy()
+        elif self.question is not None and len(self.session.records) == self.question.number - 1:
+            self.phase = "answer"  # the question on screen is still the open one: answer again
+        else:
+            self._busy("Could not continue: press q (everything is saved) and resume with --session.")
 
     # helpers ---------------------------------------------------------------------------
     def _busy(self, text: str) -> None:

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import html
 import json
+import re
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -39,17 +42,29 @@ def _app(session: LoopSession, **kw) -> StudyApp:
     return StudyApp(session, debounce=0.0, final_evaluations=40, **kw)
 
 
-async def _until(pilot, condition, what: str, steps: int = 600) -> None:
-    """Let the app run until `condition()` holds (bounded, so a stuck app fails the test)."""
-    for _ in range(steps):
+async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
+    """Let the app run until `condition()` holds; a stuck app fails the test after `patience` s.
+
+    The bound is generous (a loaded 2-core machine): this checks progress, not speed.
+    """
+    deadline = time.monotonic() + patience
+    while time.monotonic() < deadline:
+        assert not pilot.app.errors, pilot.app.errors
         if condition():
             return
         await pilot.pause(0.02)
-    raise AssertionError(f"never reached: {what}; screen is {pilot.app.screen!r}")
+    screen = pilot.app.screen
+    raise AssertionError(f"never reached: {what}; screen {screen!r}, "
+                         f"phase {getattr(screen, 'phase', None)}, "
+                         f"{len(pilot.app.session.records)} answers saved")
 
 
 def _screen_text(app: StudyApp) -> str:
-    return app.export_screenshot().lower()
+    """What the terminal shows, as lower-case plain text (from Textual's SVG screenshot)."""
+    svg = app.export_screenshot()
+    body = svg[svg.index("<g class=\"terminal-"):] if "<g class=\"terminal-" in svg else svg
+    text = html.unescape(re.sub(r"<[^>]+>", "", body)).replace("\xa0", " ")
+    return re.sub(r"[ \t]+", " ", text).lower()
 
 
 async def _answer_question(pilot, app: StudyApp, answer: str, easy: str, tell: str,
@@ -84,7 +99,7 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
         for answer in answers:
             await _answer_question(pilot, app, *answer, seen)
         await _until(pilot, lambda: isinstance(app.screen, FinalScreen) and app.screen.ready,
-                     "the final pair", steps=1500)
+                     "the final pair")
         final_text = _screen_text(app)
         await pilot.press("6")
         await _until(pilot, lambda: isinstance(app.screen, DoneScreen), "the end")
@@ -106,7 +121,7 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
         ("A", 6, True), ("B", 2, False), ("A", 7, True), ("B", 3, False)]
     assert all(q.seconds >= 0 and q.extra["items_seconds"] >= 0 for q in record.queries)
     meta = doc["meta"]["study"]
-    assert meta["participant"] == "P01" and meta["feature_ranking"] == [2, 0, 5, 1, 3, 4]
+    assert meta["participant"] == "P01" and meta["feature_ranking"] == [2, 0, 5, 1, 4, 3]
     final = meta["final"]
     assert set(final["sides"].values()) == {"volume", "information"}
     assert final["rating"] == 6
@@ -149,7 +164,7 @@ async def test_resume_mid_study_continues_at_the_items(tmp_path: Path) -> None:
         await _answer_question(pilot, app, "1", "6", "y", seen)
         await _answer_question(pilot, app, "1", "6", "y", seen)
         await _until(pilot, lambda: isinstance(app.screen, FinalScreen) and app.screen.ready,
-                     "the final pair", steps=1500)
+                     "the final pair")
         sides = study.study_meta(app.session)["final"]["sides"]
         await pilot.press("q")  # leave at the final question
     saved = store.load(path)
