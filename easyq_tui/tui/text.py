@@ -97,9 +97,9 @@ def weight_words(weight: float, std: float) -> str:
     size = abs(weight)
     if size < max(0.15, std):
         return "hardly matters to you"
-    strength = "a lot" if size >= 0.5 else "somewhat"
+    strength = "strongly" if size >= 0.5 else "somewhat"
     direction = "more" if weight > 0 else "less"
-    return f"you want {direction} of it ({strength})"
+    return f"{direction} is better, {strength}"
 
 
 def weights_in_words(

@@ -50,11 +50,8 @@ def prediction_text(question: Any) -> str:
     probs = question.probs
     parts = [f"[{COLOR_A}]A[/] {percent(probs.get('A', 0.0))}", f"[{COLOR_B}]B[/] {percent(probs.get('B', 0.0))}"]
     if question.weak:
-        parts.append(f"About equal {percent(probs.get('equal', 0.0))}")
-    return (
-        f"Expected information [b]{question.info_gain:.2f} bits[/b]   "
-        f"Predicted answer: {'  '.join(parts)}"
-    )
+        parts.append(f"equal {percent(probs.get('equal', 0.0))}")
+    return f"Expected information [b]{question.info_gain:.2f} bits[/b] · chance {'  '.join(parts)}"
 
 
 def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -281,9 +278,7 @@ class QuestionScreen(Screen[None]):
 
     def _show_status(self) -> None:
         config = self.session.config
-        parts = []
-        if self.question is not None:
-            parts.append(f"[b]Question {self.question.number}[/b]")
+        parts = [f"[b]easyq[/b] {config.scene}"]
         parts.append(METHOD_WORDS.get(self.question.method if self.question else "", ""))
         weak = self.question.weak if self.question is not None else config.query_type == "weak"
         parts.append("About Equal offered" if weak else "strict: A or B")

@@ -111,7 +111,7 @@ class ReplayScreen(Screen[None]):
             self.names, np.asarray(record.features_a), np.asarray(record.features_b)
         )
         self.query_one("#prediction", Static).update(record_text(record))
-        previous = self.session.belief_after(k - 1).mean if k > 0 else None
+        previous = self.session.belief_before(k).mean
         self.query_one(BeliefPanel).show(self.names, self.session.belief_after(k), previous=previous)
         bits, costs = answer_history(self.session.records[: k + 1])
         self.query_one(InfoHistory).show(bits, costs)

@@ -10,7 +10,7 @@ from rich.table import Table
 from rich.text import Text
 from textual.widgets import Static
 
-from easyq_tui.tui.text import shorten, signed_bar
+from easyq_tui.tui.text import signed_bar
 
 BAR_HALF = 6
 
@@ -22,7 +22,6 @@ def belief_table(
     *,
     delta: tuple[float, float] | None = None,
     previous: np.ndarray | None = None,
-    name_width: int = 18,
 ) -> Group:
     """A Rich table of weights: feature, weight bar (right = wants more), value ± spread.
 
@@ -32,20 +31,19 @@ def belief_table(
         std: (d,) posterior spread of each weight.
         delta: (mean, spread) of the learned About-Equal threshold, when it is learned.
         previous: (d,) the mean before the last answer, to show how it moved (replay).
-        name_width: Cells kept of each feature name.
 
     Returns:
         The table, followed by the delta line when `delta` is given.
     """
     table = Table(box=None, expand=True, padding=(0, 1), show_edge=False)
-    table.add_column("feature", no_wrap=True, ratio=1)
+    table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
     table.add_column(Text("less │ more", style="dim"), no_wrap=True, width=2 * BAR_HALF + 1)
     table.add_column("weight", justify="right", no_wrap=True)
     if previous is not None:
         table.add_column("moved", justify="right", no_wrap=True)
     for k, name in enumerate(names):
         row: list[str | Text] = [
-            shorten(name, name_width),
+            name,
             signed_bar(float(mean[k]), 1.0, BAR_HALF),
             f"{mean[k]:+.2f}±{std[k]:.2f}",
         ]

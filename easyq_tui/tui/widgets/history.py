@@ -8,10 +8,10 @@ from textual_plotext import PlotextPlot
 
 
 class InfoHistory(PlotextPlot):
-    """Bits per question as bars, the cost as a line: where the bars dip below it, stop."""
+    """Bits per question as a line, the cost as a dotted line: below it, stop asking."""
 
     def show(self, bits: Sequence[float], costs: Sequence[float]) -> None:
-        """Redraw with one bar per answered question.
+        """Redraw with one point per answered question.
 
         Args:
             bits: (n,) expected information of each answered question, bits.
@@ -19,15 +19,18 @@ class InfoHistory(PlotextPlot):
         """
         plt = self.plt
         plt.clear_figure()
-        plt.xlabel("question")
+        top = max([1.0, *bits])
         if bits:
             x = list(range(1, len(bits) + 1))
-            plt.bar(x, list(bits), marker="hd", color="cyan", width=0.6)
+            plt.plot(x, list(bits), marker="braille", color="cyan")
+            plt.scatter(x, list(bits), marker="●", color="cyan")
             if costs:
-                plt.plot(x, list(costs), color="red", marker="braille", label="cost")
-            plt.xticks(x if len(x) <= 8 else x[:: max(len(x) // 6, 1)])
+                plt.plot(x, list(costs), marker=".", color="red")
+            step = max(len(x) // 5, 1)
+            plt.xticks(x[::step])
+            plt.xlim(0.5, len(x) + 0.5)
         else:
-            plt.text("no answers yet", x=0.5, y=0.5, alignment="center")
-            plt.xlim(0, 1)
-        plt.ylim(0, max([1.0, *bits]) if bits else 1.0)
+            plt.xticks([])
+        plt.ylim(0, top)
+        plt.yticks([0, round(top / 2, 1), round(top, 1)])
         self.refresh()

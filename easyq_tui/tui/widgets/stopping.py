@@ -21,13 +21,12 @@ def stopping_text(info_gain: float, cost: float, stop_value: float, worth: bool)
     if worth:
         return Text.assemble(
             ("Worth asking. ", "bold"),
-            f"The best question gains {stop_value:+.2f} bits over its cost "
-            f"(this one: {info_gain:.2f} bits for {cost:.2f}).",
+            f"The best question gains {stop_value:+.2f} bits over its cost of {cost:.2f} bits.",
         )
     return Text.assemble(
         ("No longer worth asking. ", "bold"),
-        f"Even the best question is worth {stop_value:+.2f} bits after its cost "
-        f"({cost:.2f}). Press s to finish, or keep answering if you like.",
+        f"The best question gains {stop_value:+.2f} bits after its cost of {cost:.2f}. "
+        "Press s to finish, or keep answering if you like.",
     )
 
 

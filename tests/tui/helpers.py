@@ -1,0 +1,39 @@
+"""Driving the app under Pilot without sleeps: wait for the learner, read the screen."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from textual.pilot import Pilot
+
+
+async def settle(pilot: Pilot[Any]) -> None:
+    """Wait until every worker finished and the messages they posted were handled."""
+    app = pilot.app
+    for _ in range(50):
+        await pilot.pause()
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        if not any(w.is_running for w in app.workers):
+            return
+    raise AssertionError("workers never settled")
+
+
+def text_of(pilot: Pilot[Any], selector: str) -> str:
+    """The plain text a widget of the current screen shows, as drawn (lines joined by newlines)."""
+    region = pilot.app.screen.query_one(selector).region
+    lines = screen_text(pilot).split("\n")[region.y : region.bottom]
+    return "\n".join(line[region.x : region.right].rstrip() for line in lines)
+
+
+def screen_text(pilot: Pilot[Any]) -> str:
+    """The whole screen as plain text, as a terminal would show it."""
+    strips = pilot.app.screen._compositor.render_strips()
+    return "\n".join(strip.text.rstrip() for strip in strips)
+
+
+def footer_keys(pilot: Pilot[Any]) -> dict[str, bool]:
+    """Description -> enabled, of the keys the footer shows."""
+    from textual.widgets._footer import FooterKey
+
+    return {key.description: not key.has_class("-disabled") for key in pilot.app.screen.query(FooterKey)}
