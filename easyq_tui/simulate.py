@@ -448,7 +448,7 @@ def _execute_dask(specs: Sequence[RunSpec], scheduler, finish, failed: list[str]
         from easyq_tui.errors import EasyqError
 
         raise EasyqError("--scheduler needs the 'distributed' package (pip install easyq[dask])") from exc
-    client = Client(scheduler, set_as_default=False)
+    client = Client(scheduler)
     try:
         futures = client.map(run_one, list(specs), pure=False)
         try:

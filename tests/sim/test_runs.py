@@ -57,7 +57,7 @@ def test_local_processes_match_in_process(in_process_runs):
 def test_dask_local_cluster_matches_local(in_process_runs):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+                                  protocol="tcp", host="127.0.0.1", dashboard_address=None) as cluster:
         out = simulate.execute(_specs(), scheduler=cluster.scheduler_address)
     assert not out.failed
     assert json.dumps(out.runs) == json.dumps(in_process_runs)
