@@ -27,6 +27,7 @@ def _results(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, 
     return code, out.out, out.err
 
 
+@pytest.mark.slow
 def test_known_effect_is_found_in_every_scene(tmp_path: Path, capsys) -> None:
     rng = np.random.default_rng(7)
     for scene in ("driver", "tosser"):
@@ -52,6 +53,7 @@ def test_known_effect_is_found_in_every_scene(tmp_path: Path, capsys) -> None:
     assert len(csv) == 1 + 2 * 3
 
 
+@pytest.mark.slow
 def test_no_effect_is_not_found(tmp_path: Path, capsys) -> None:
     write_cohort(tmp_path, scene="driver", n_participants=15, rng=np.random.default_rng(3), **NONE)
     code, out, _ = _results(capsys, str(tmp_path), "--out", str(tmp_path / "figs"))
@@ -74,6 +76,7 @@ def _participant(rng: np.random.Generator, effect: dict, k: int) -> analyze.Part
                                side_a, True)
 
 
+@pytest.mark.slow
 def test_false_positive_rate_and_power_over_many_cohorts() -> None:
     """The size of each test is near 5% without an effect, and its power near 1 with one."""
     rng = np.random.default_rng(11)
