@@ -241,11 +241,15 @@ class Viewer:
 
     def replay(self) -> None:
         """Restart playback from t = 0 (and play)."""
-        self._playback.set_playing(True)
         self._playback.restart()
+        self.set_playing(True)
+
+    def set_playing(self, playing: bool) -> None:
+        """Play or pause both options (the browser's Play checkbox follows)."""
+        self._playback.set_playing(playing)
         with self._lock:
             if "play" in self._gui:
-                self._gui["play"].value = True
+                self._gui["play"].value = bool(playing)
 
     def set_answer_handler(self, handler: Callable[[str], None] | None) -> None:
         """Route browser answers to `handler("A" | "B" | "equal")`, on viser's thread.
@@ -403,7 +407,7 @@ class Viewer:
                     self._gui["title"].content = f"**{self._title}**"
                 self._gui["legend"].visible = self._mode == "pair"
                 duration = max((t.duration for t in self._tracks.values()), default=0.0)
-                self._gui["time"].max = max(duration, 0.01)
+                self._gui["time"].max = max(round(duration, 2), 0.01)
                 self._gui["time"].value = 0.0
                 self._apply_buttons()
         if self._mode != "rest":

@@ -12,7 +12,7 @@
       <geom name="base_box" type="box" size="0.08 0.08 0.05" rgba="0.9 0.1 0.1 1"/>
       <body name="link1" pos="0 0 0.05">
         <joint name="shoulder" type="hinge" axis="0 1 0"/>
-        <geom name="upper" type="capsule" fromto="0 0 0 0 0 0.3" size="0.03" rgba="0.2 0.4 0.9 1"/>
+        <geom name="upper" type="capsule" fromto="0 0 0 0 0 0.3" size="0.03" rgba="0.3 0.3 0.3 1"/>
         <body name="link2" pos="0 0 0.3">
           <joint name="elbow" type="hinge" axis="0 1 0"/>
           <geom name="lower" type="ellipsoid" pos="0 0 0.1" size="0.03 0.04 0.1" rgba="0.8 0.1 0.8 1"/>

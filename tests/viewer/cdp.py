@@ -1,0 +1,130 @@
+"""Headless Debian chromium driven over the DevTools protocol (websockets, no playwright).
+
+One browser tab stays open across a test, so a screenshot after show_pair shows that the
+live page followed the new question (no reload).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+import subprocess
+import tempfile
+import time
+import urllib.request
+
+import numpy as np
+from websockets.sync.client import connect
+
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
+
+
+class Browser:
+    """One chromium process showing one page.
+
+    Args:
+        chromium: path to the chromium binary.
+        url: the page to open.
+        size: (width, height) of the window.
+    """
+
+    def __init__(self, chromium: str, url: str, size: tuple[int, int] = (1000, 640)) -> None:
+        self._profile = tempfile.TemporaryDirectory()
+        self.proc = subprocess.Popen(
+            [
+                chromium,
+                *FLAGS,
+                f"--user-data-dir={self._profile.name}",
+                f"--window-size={size[0]},{size[1]}",
+                "--remote-debugging-port=0",
+                url,
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        port = self._devtools_port()
+        page = self._page_target(port)
+        self.ws = connect(page["webSocketDebuggerUrl"], max_size=None, open_timeout=20)
+        self._id = 0
+        # --window-size includes the (invisible) browser frame; pin the viewport itself.
+        self.call(
+            "Emulation.setDeviceMetricsOverride",
+            width=size[0],
+            height=size[1],
+            deviceScaleFactor=1,
+            mobile=False,
+        )
+
+    def _devtools_port(self, timeout: float = 30.0) -> int:
+        deadline = time.monotonic() + timeout
+        assert self.proc.stderr is not None
+        while time.monotonic() < deadline:
+            line = self.proc.stderr.readline()
+            m = re.search(r"DevTools listening on ws://[^:]+:(\d+)/", line)
+            if m:
+                return int(m.group(1))
+            if not line and self.proc.poll() is not None:
+                break
+        raise RuntimeError("chromium did not start its DevTools endpoint")
+
+    @staticmethod
+    def _page_target(port: int, timeout: float = 20.0) -> dict:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=5) as r:
+                pages = [t for t in json.load(r) if t.get("type") == "page"]
+            if pages:
+                return pages[0]
+            time.sleep(0.1)
+        raise RuntimeError("chromium opened no page")
+
+    def call(self, method: str, **params) -> dict:
+        """One DevTools command; returns its result."""
+        self._id += 1
+        self.ws.send(json.dumps({"id": self._id, "method": method, "params": params}))
+        while True:
+            reply = json.loads(self.ws.recv(timeout=60))
+            if reply.get("id") == self._id:
+                if "error" in reply:
+                    raise RuntimeError(reply["error"])
+                return reply["result"]
+
+    def screenshot(self) -> np.ndarray:
+        """The page as an (H, W, 3) uint8 array."""
+        import imageio.v3 as iio
+
+        png = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        return iio.imread(io.BytesIO(png))[..., :3]
+
+    def wait_for(self, predicate, timeout: float = 60.0) -> np.ndarray:
+        """Screenshots until predicate(img) holds; the last one either way."""
+        deadline = time.monotonic() + timeout
+        img = self.screenshot()
+        while not predicate(img) and time.monotonic() < deadline:
+            time.sleep(0.3)
+            img = self.screenshot()
+        return img
+
+    def close(self) -> None:
+        try:
+            self.ws.close()
+        finally:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+            self._profile.cleanup()

@@ -1,0 +1,116 @@
+"""A browser stand-in: viser's wire protocol (msgpack over a websocket) spoken from Python.
+
+Server -> client frames are [8 B inner length][8 B compressed length][zstd msgpack]
+[aligned raw buffers]; the msgpack holds {"messages": [{"type": ..., ...}, ...]}.
+Client -> server messages are plain msgpack dicts with a "type". A client counts as
+connected once it has sent its first ViewerCameraMessage.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+from typing import Any
+
+import msgpack
+import viser
+import websockets
+import zstandard
+
+CAMERA = dict(
+    type="ViewerCameraMessage",
+    wxyz=(1.0, 0.0, 0.0, 0.0),
+    position=(0.0, -3.0, 1.5),
+    fov=1.0,
+    near=0.01,
+    far=100.0,
+    image_height=480,
+    image_width=640,
+    look_at=(0.0, 0.0, 0.3),
+    up_direction=(0.0, 0.0, 1.0),
+)
+
+
+def decode(frame: bytes) -> list[dict[str, Any]]:
+    """The messages of one server frame."""
+    n_inner = int.from_bytes(frame[0:8], "little")
+    n_comp = int.from_bytes(frame[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(
+        frame[16 : 16 + n_comp], max_output_size=n_inner
+    )
+    return list(msgpack.unpackb(inner, raw=False, strict_map_key=False)["messages"])
+
+
+class FakeClient:
+    """One browser tab, run on its own thread and event loop.
+
+    Args:
+        port: the viser server's port.
+    """
+
+    def __init__(self, port: int) -> None:
+        self.port = port
+        self.messages: list[dict[str, Any]] = []
+        self._lock = threading.Lock()
+        self._loop = asyncio.new_event_loop()
+        self._ws: Any = None
+        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True)
+        self._thread.start()
+        self._call(self._connect())
+
+    def _call(self, coro, timeout: float = 10.0):
+        return asyncio.run_coroutine_threadsafe(coro, self._loop).result(timeout)
+
+    async def _connect(self) -> None:
+        self._ws = await websockets.connect(
+            f"ws://127.0.0.1:{self.port}",
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+        )
+        await self._ws.send(msgpack.packb(CAMERA))
+        self._reader = self._loop.create_task(self._read())
+
+    async def _read(self) -> None:
+        try:
+            async for frame in self._ws:
+                msgs = decode(frame)
+                with self._lock:
+                    self.messages.extend(msgs)
+        except websockets.ConnectionClosed:
+            pass
+
+    def send(self, message: dict[str, Any]) -> None:
+        """Send one client -> server message."""
+        self._call(self._ws.send(msgpack.packb(message)))
+
+    def click(self, uuid: str) -> None:
+        """Press a GUI button, as the browser does."""
+        self.send(dict(type="GuiUpdateMessage", uuid=uuid, updates={"value": True}))
+
+    def of_type(self, type_name: str) -> list[dict[str, Any]]:
+        with self._lock:
+            return [m for m in self.messages if m.get("type") == type_name]
+
+    def wait_for(self, predicate, timeout: float = 10.0) -> list[dict[str, Any]]:
+        """Messages (so far) once predicate(messages) is true; AssertionError on timeout."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                msgs = list(self.messages)
+            if predicate(msgs):
+                return msgs
+            time.sleep(0.02)
+        raise AssertionError("the fake client never saw the expected messages")
+
+    def close(self) -> None:
+        """Close the tab (a clean websocket close)."""
+        self._call(self._ws.close())
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(5)
+
+    def drop(self) -> None:
+        """Vanish without a close handshake (a killed tab / lost network)."""
+        self._ws.transport.abort() if hasattr(self._ws, "transport") else None
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(5)
