@@ -9,9 +9,7 @@ from pathlib import Path
 import pytest
 
 from easyq_tui.engine import LoopSession, SessionConfig
-
-TINY = dict(scene="lds", pool_size=40, seed=0)
-"""The tiny session every TUI test uses: the pool builds in well under a second."""
+from tests.tui.helpers import TINY
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -6,6 +6,9 @@ from typing import Any
 
 from textual.pilot import Pilot
 
+TINY = dict(scene="lds", pool_size=40, seed=0)
+"""The tiny session every TUI test uses: the pool builds in well under a second."""
+
 
 async def settle(pilot: Pilot[Any]) -> None:
     """Wait until every worker finished and the messages they posted were handled."""

@@ -16,7 +16,7 @@ from textual.screen import Screen
 from textual.widgets import Footer, Static
 
 from easyq_tui.tui.messages import BestFound, LearnerFailed
-from easyq_tui.tui.text import COLOR_W_NEG, COLOR_W_POS, shorten, signed_bar, weights_in_words
+from easyq_tui.tui.text import COLOR_W_NEG, COLOR_W_POS, signed_bar, weights_in_words
 
 if TYPE_CHECKING:
     from easyq_tui.tui.app import EasyqApp
@@ -34,14 +34,14 @@ def learned_table(names: Sequence[str], mean: np.ndarray, std: np.ndarray) -> Ta
         A Rich table: feature, bar, weight ± spread, what it means.
     """
     table = Table(box=None, expand=True, padding=(0, 1), show_edge=False)
-    table.add_column("feature", no_wrap=True)
+    table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
     table.add_column("less │ more", no_wrap=True, width=13)
     table.add_column("weight", justify="right", no_wrap=True)
-    table.add_column("what it means", ratio=1)
+    table.add_column("what it means", no_wrap=True, overflow="ellipsis")
     for name, weight, spread, phrase in weights_in_words(names, mean, std):
         style = "dim" if phrase.startswith("hardly") else (COLOR_W_POS if weight > 0 else COLOR_W_NEG)
         table.add_row(
-            shorten(name, 22),
+            name,
             signed_bar(weight, 1.0, 6),
             f"{weight:+.2f}±{spread:.2f}",
             Text(phrase, style=style),
@@ -64,8 +64,8 @@ def summary_text(n_questions: int, reason: str | None, delta: tuple[float, float
 
 def best_text(names: Sequence[str], index: int, features: np.ndarray) -> str:
     """The pool trajectory best under the learned reward, with its features."""
-    values = ", ".join(f"{shorten(n, 22)} {v:+.2f}" for n, v in zip(names, features, strict=True))
-    return f"Best trajectory of the pool under what you taught it: [b]#{index}[/b]\n{values}"
+    values = ", ".join(f"{n} {v:+.2f}" for n, v in zip(names, features, strict=True))
+    return f"The pool's best trajectory under what you taught it: [b]#{index}[/b]\n{values}"
 
 
 class FinishScreen(Screen[None]):
@@ -128,7 +128,10 @@ class FinishScreen(Screen[None]):
     @on(BestFound)
     def show_best(self, message: BestFound) -> None:
         self.best = message.index
-        self.query_one("#best", Static).update(best_text(self.names, message.index, message.features))
+        text = best_text(self.names, message.index, message.features)
+        if self.easyq.viewer is not None:
+            text += "\n(playing in the 3D view; r replays it)"
+        self.query_one("#best", Static).update(text)
         self.easyq.show_best_in_viewer(message.index)
 
     @on(LearnerFailed)
