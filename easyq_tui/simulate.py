@@ -358,8 +358,13 @@ def _ordered(specs: Sequence[RunSpec], done: dict[tuple, dict]) -> list[dict]:
 
 
 def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: str | None = None,
-            progress: Callable[[int, int], None] | None = None) -> Outcome:
+            progress: Callable[[int, int], None] | None = None,
+            checkpoint: Callable[[list[dict]], None] | None = None,
+            checkpoint_seconds: float = 300.0) -> Outcome:
     """Run every spec on local processes (default) or a Dask cluster; Ctrl-C keeps finished runs.
+
+    Work is handed out user by user (all conditions of user 0, then user 1, ...), so a batch cut
+    short has about the same users in every condition.
 
     Args:
         specs: the runs.
@@ -367,28 +372,37 @@ def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: 
         scheduler: a Dask scheduler address (tcp://host:port) or a `distributed.Client`-compatible
             object (e.g. a LocalCluster); overrides `workers`.
         progress: called with (finished, total) after each run.
+        checkpoint: called with the finished runs (plan order) every `checkpoint_seconds`.
+        checkpoint_seconds: the checkpoint interval.
 
     Returns:
         The outcome, with runs in the order of `specs`.
     """
+    import time
+
     done: dict[tuple, dict] = {}
     failed: list[str] = []
     total = len(specs)
+    last = [time.monotonic()]
+    order = sorted(specs, key=lambda s: (s.user, s.scene, s.method, s.query_type, s.variant))
 
     def finish(result: dict) -> None:
         done[(result["scene"], result["method"], result["query_type"], result["variant"],
               result["user"])] = result
         if progress:
             progress(len(done) + len(failed), total)
+        if checkpoint and time.monotonic() - last[0] > checkpoint_seconds:
+            last[0] = time.monotonic()
+            checkpoint(_ordered(specs, done))
 
     try:
         if scheduler is not None:
-            _execute_dask(specs, scheduler, finish, failed)
+            _execute_dask(order, scheduler, finish, failed)
         elif workers == 0 or total <= 1:
-            for s in specs:
+            for s in order:
                 finish(run_one(s))
         else:
-            _execute_local(specs, workers or os.cpu_count() or 1, finish, failed)
+            _execute_local(order, workers or os.cpu_count() or 1, finish, failed)
     except KeyboardInterrupt:
         return Outcome(_ordered(specs, done), interrupted=True, failed=failed)
     return Outcome(_ordered(specs, done), failed=failed)

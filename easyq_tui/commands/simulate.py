@@ -66,6 +66,7 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
 def main(args: argparse.Namespace) -> int:
     """Run the experiment, write JSON, figures and the table; exit 130 after saving on Ctrl-C."""
     import os
+    import signal
     import sys
     import time
 
@@ -82,6 +83,9 @@ def main(args: argparse.Namespace) -> int:
     from easyq_tui import simulate
 
     scenes, methods, qtypes = _validate(args)
+    # a background job may start with SIGINT ignored; SIGTERM saves the finished runs too
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     specs = simulate.plan(args.experiment, scenes, methods, qtypes, args.users, args.queries,
                           seed=args.seed, pool_size=args.pool, n_samples=args.samples)
     console = Console(stderr=True)
@@ -95,7 +99,8 @@ def main(args: argparse.Namespace) -> int:
         task = bar.add_task(f"{args.experiment}: runs", total=len(specs))
         outcome = simulate.execute(
             specs, workers=workers, scheduler=args.scheduler,
-            progress=lambda k, n: bar.update(task, completed=k))
+            progress=lambda k, n: bar.update(task, completed=k),
+            checkpoint=lambda runs: _checkpoint(runs, args.out))
     wall = time.perf_counter() - start
     meta = dict(experiment=args.experiment, scenes=scenes, methods=methods, query_types=qtypes,
                 users=args.users, queries=args.queries, seed=args.seed, pool=args.pool,
@@ -123,3 +128,16 @@ def _build_pools(bar, scenes: set[str], size: int, seed: int, workers: int) -> N
         load_pool(scene, size, seed, workers=workers,
                   progress=lambda k, n, t=task: bar.update(t, completed=k, total=n))
         bar.update(task, completed=size)
+
+
+def _checkpoint(runs: list[dict], out: str) -> None:
+    """Save the finished runs so far (out/partial.json), so a crash loses little."""
+    import json
+    import os
+    from pathlib import Path
+
+    path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    tmp = path / "partial.json.tmp"
+    tmp.write_text(json.dumps({"runs": runs}, separators=(",", ":")))
+    os.replace(tmp, path / "partial.json")
