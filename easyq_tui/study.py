@@ -356,6 +356,7 @@ def prepare_final(
     session: LoopSession,
     *,
     max_evaluations: int = 400,
+    starts: int = 3,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Optimise one trajectory per method's learned reward and fix the random sides; saves.
@@ -366,6 +367,8 @@ def prepare_final(
     Args:
         session: a study session whose questions are all answered.
         max_evaluations: simulation budget per method for the refinement.
+        starts: refine from this many of the best pool trajectories (Tosser's features are
+            piecewise flat, so one start often stalls: 3 starts found 0.05-1.2 more reward).
         progress: called with a short status line before each optimisation.
 
     Returns:
@@ -390,6 +393,7 @@ def prepare_final(
             w,
             method=method,
             max_evaluations=max_evaluations,
+            starts=starts,
         ).to_json()
     rng = np.random.default_rng([int(meta.get("seed", 0)), 1])
     final = {"sides": assign_sides(rng), "trajectories": trajectories, "rating": None}

@@ -88,6 +88,31 @@ def test_final_optimisation_beats_the_pool_within_bounds(name: str) -> None:
     assert len(doc["controls"]) == scene.z and doc["method"] == "information"
 
 
+@pytest.mark.slow
+def test_final_optimisation_in_tosser_never_loses_to_the_pool() -> None:
+    """Tosser's features are piecewise flat: the refinement may stall, but never gets worse."""
+    from easyq_tui.pool import load_pool
+
+    scene = scenes.load("tosser")
+    pool = load_pool("tosser", 60, 0)
+    assert study.final_is_tractable(scene) and not study.final_is_tractable(_FakeFetch())
+    rng = np.random.default_rng(4)
+    gains = []
+    for _ in range(2):
+        w = rng.normal(size=scene.d)
+        w /= np.linalg.norm(w)
+        best = study.optimise_trajectory(scene.features, scene.lower, scene.upper, pool.controls,
+                                         pool.features, w, max_evaluations=60, starts=3)
+        assert np.all(best.controls >= scene.lower) and np.all(best.controls <= scene.upper)
+        assert float(scene.features(best.controls[None])[0] @ w) == pytest.approx(best.reward)
+        gains.append(best.reward - best.pool_reward)
+    assert min(gains) >= 0 and max(gains) > 0
+
+
+class _FakeFetch:
+    z = 57  # Fetch's 19 three-dimensional displacements
+
+
 def test_zero_budget_returns_the_pool_best() -> None:
     from easyq_tui.pool import load_pool
 
