@@ -162,7 +162,8 @@ class Belief:
     """What the robot believes about the person's weights."""
 
     mean: np.ndarray
-    """(d,) posterior mean of the unit weight direction, normalised."""
+    """(d,) posterior mean of the normalised weights w/|w|. Its length is near 0 when the robot
+    knows nothing (the prior) and grows toward 1 as it becomes sure of the direction."""
     std: np.ndarray
     """(d,) posterior spread of each unit weight."""
     delta_mean: float | None
@@ -537,10 +538,9 @@ def _belief(samples: Any, answered: int) -> Belief:
     norms = np.linalg.norm(w, axis=1, keepdims=True)
     unit = w / np.where(norms > 0, norms, 1.0)
     mean = unit.mean(axis=0)
-    size = float(np.linalg.norm(mean))
     delta = None if samples.delta is None else np.asarray(samples.delta, dtype=float)
     return Belief(
-        mean=mean / size if size > 0 else mean,
+        mean=mean,
         std=unit.std(axis=0),
         delta_mean=None if delta is None else float(delta.mean()),
         delta_std=None if delta is None else float(delta.std()),
