@@ -67,7 +67,6 @@ def main(args: argparse.Namespace) -> int:
     """Run the experiment, write JSON, figures and the table; exit 130 after saving on Ctrl-C."""
     import os
     import signal
-    import sys
     import time
 
     from rich.console import Console
@@ -99,7 +98,7 @@ def main(args: argparse.Namespace) -> int:
         task = bar.add_task(f"{args.experiment}: runs", total=len(specs))
         outcome = simulate.execute(
             specs, workers=workers, scheduler=args.scheduler,
-            progress=lambda k, n: bar.update(task, completed=k),
+            progress=_progress(bar, task, console),
             checkpoint=lambda runs: _checkpoint(runs, args.out))
     wall = time.perf_counter() - start
     meta = dict(experiment=args.experiment, scenes=scenes, methods=methods, query_types=qtypes,
@@ -108,7 +107,7 @@ def main(args: argparse.Namespace) -> int:
                 scheduler=args.scheduler, wall_seconds=round(wall, 1),
                 planned_runs=len(specs), finished_runs=len(outcome.runs),
                 interrupted=outcome.interrupted, failed=outcome.failed[:20],
-                command="easyq simulate " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else None)
+                command=_command(args))
     paths = simulate.write_outputs(outcome.runs, meta, args.out, args.json, figures=not outcome.interrupted)
     console.print(f"{len(outcome.runs)}/{len(specs)} runs in {wall:.0f} s -> {paths[0]}")
     if outcome.failed:
@@ -141,3 +140,34 @@ def _checkpoint(runs: list[dict], out: str) -> None:
     tmp = path / "partial.json.tmp"
     tmp.write_text(json.dumps({"runs": runs}, separators=(",", ":")))
     os.replace(tmp, path / "partial.json")
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command line that reproduces this run."""
+    parts = ["easyq simulate", f"--experiment {args.experiment}", f"--scene {args.scene}",
+             f"--methods {args.methods}", f"--query-type {args.query_type}",
+             f"--users {args.users}", f"--queries {args.queries}", f"--seed {args.seed}",
+             f"--pool {args.pool}", f"--samples {args.samples}"]
+    if args.scheduler:
+        parts.append(f"--scheduler {args.scheduler}")
+    elif args.workers is not None:
+        parts.append(f"--workers {args.workers}")
+    return " ".join(parts + [f"--out {args.out}"])
+
+
+def _progress(bar, task, console):
+    """Update the bar; when stderr is not a terminal (a log file), also print a line every 30 s."""
+    import time
+
+    start = last = time.monotonic()
+
+    def update(k: int, n: int) -> None:
+        nonlocal last
+        bar.update(task, completed=k)
+        now = time.monotonic()
+        if not console.is_terminal and (now - last > 30 or k == n):
+            last = now
+            eta = (now - start) / k * (n - k)
+            console.print(f"{k}/{n} runs, {now - start:.0f} s elapsed, ETA {eta:.0f} s")
+
+    return update
