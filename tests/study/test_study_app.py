@@ -198,3 +198,39 @@ def test_study_arguments_are_checked(tmp_path: Path) -> None:
     with pytest.raises(EasyqError, match="bad.json"):
         open_or_create(_args(bad))
     assert bad.read_text() == "{not json"
+
+
+async def test_undo_debounce_and_a_scene_without_the_final_pair(tmp_path: Path, monkeypatch,
+                                                                capsys) -> None:
+    # As for Fetch (57 controls): no final optimisation, the study ends after the questions.
+    monkeypatch.setattr(study, "MAX_FINAL_CONTROLS", 5)
+    path = tmp_path / "p03.json"
+    session = open_or_create(_args(path, participant="P03", questions=2, no_ranking=True))
+    assert not study.final_is_tractable(session.scene)
+    app = _app(session, ranking=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
+                     and app.screen.phase == "answer", "question 1")
+        first = app.screen.question
+        await pilot.press("1")
+        await _until(pilot, lambda: app.screen.phase == "easy", "the items")
+        # Keys right after a new prompt are ignored (a double press must not answer it).
+        app.debounce = 1000.0
+        await pilot.press("7")
+        assert app.screen.phase == "easy"
+        app.debounce = 0.0
+        await pilot.press("u")  # take the answer back: the same question returns
+        await _until(pilot, lambda: app.screen.phase == "answer", "question 1 again")
+        assert (app.screen.question.i, app.screen.question.j) == (first.i, first.j)
+        assert not store.load(path).queries
+        await _answer_question(pilot, app, "2", "1", "y", [])
+        await _answer_question(pilot, app, "1", "4", "n", [])
+        await _until(pilot, lambda: isinstance(app.screen, DoneScreen), "the end")
+    assert app.steps == ["question", "final", "done"]
+    saved = store.load(path)
+    assert [(q.answer, q.extra["easy"]) for q in saved.queries] == [("B", 1), ("A", 4)]
+    final = saved.meta["study"]["final"]
+    assert "not tractable" in final["skipped"] and final["rating"] is None
+    assert saved.finished["reason"] == "study complete"
+    assert main(["analyze", str(path), "--out", str(tmp_path / "figs")]) == 0
+    assert "n = 0" in capsys.readouterr().out
