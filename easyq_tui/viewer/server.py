@@ -316,6 +316,10 @@ class Viewer:
 
     def _build_gui(self, server: Any) -> None:
         gui = server.gui
+        # A fixed side panel keeps the 3D view (framed by the scene's camera) uncovered;
+        # no share button: it would open a public tunnel to this machine.
+        gui.configure_theme(control_width="small", show_share_button=False)
+        gui.main_panel.dock_right()
         g = self._gui
         with gui.add_folder("Question"):
             g["title"] = gui.add_markdown("**Waiting for the first question...**")
@@ -441,7 +445,8 @@ class Viewer:
                         frame.position = pos[b]
                         frame.wxyz = quat[b]
                 now = time.monotonic()
-                if now - self._last_slider >= _SLIDER_PERIOD and "time" in self._gui:
+                due = now - self._last_slider >= _SLIDER_PERIOD or not self._playback.playing
+                if due and "time" in self._gui:
                     self._last_slider = now
                     self._gui["time"].value = round(t, 2)
         server.flush()

@@ -18,9 +18,9 @@ pytestmark = [
 ]
 
 WIDTH, HEIGHT = 1000, 640
-# viser's control panel sits at the right edge with its own blue and orange buttons, and
-# a "software WebGL" toast at the top left: look only at the 3D view below and left of them.
-PANEL, TOAST = 340, 160
+# The viewer's fixed control panel (260 px at width "small") holds blue and orange buttons,
+# and chromium shows a "software WebGL" toast at the top left: look only at the 3D view.
+PANEL, TOAST = 270, 160
 
 
 def tint_pixels(img: np.ndarray, tint: tuple[int, int, int], tol: int = 45) -> np.ndarray:
@@ -30,7 +30,7 @@ def tint_pixels(img: np.ndarray, tint: tuple[int, int, int], tol: int = 45) -> n
 def sides(img: np.ndarray) -> dict[str, int]:
     """Blue (A) and orange (B) pixel counts in the left and right half of the 3D view."""
     view = img[TOAST:, : WIDTH - PANEL]
-    mid = WIDTH // 2  # the camera looks at the middle between A and B
+    mid = (WIDTH - PANEL) // 2  # the camera looks at the middle between A and B
     blue, orange = tint_pixels(view, TINT_A), tint_pixels(view, TINT_B)
     return {
         "blue_left": int(blue[:, :mid].sum()),
