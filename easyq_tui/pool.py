@@ -237,7 +237,16 @@ def load_pool(
         _write(path, pool, scene.definition_hash)
     except OSError:
         return pool  # an unwritable cache costs a rebuild next time, nothing more
+    _remove_stale(path)
     return Pool(pool.scene, size, seed, pool.controls, pool.features, pool.fingerprint, str(path))
+
+
+def _remove_stale(path: Path) -> None:
+    """Delete cache files of the same (scene, size, seed) made by older scene definitions."""
+    prefix = path.name.rsplit("-", 1)[0] + "-"
+    for old in path.parent.glob(prefix + "*.npz"):
+        if old != path:
+            old.unlink(missing_ok=True)
 
 
 def psi_rank(features: np.ndarray, rng: np.random.Generator, n_pairs: int = 2000) -> int:

@@ -43,6 +43,14 @@ def test_unknown_scene_is_a_clear_error() -> None:
         scenes.load("nosuch")
 
 
+@pytest.mark.parametrize("name", ["lds", "driver", "tosser"])
+def test_mjcf_file_loads_on_its_own(name: str) -> None:
+    """The self-contained MJCF files load by path; Fetch needs its gymnasium-robotics assets."""
+    assert mujoco.__version__ == "4.0.1"
+    m = mujoco.MjModel.from_xml_path(str(scenes.load(name).mjcf_path()))
+    assert m.nbody == scenes.load(name).model.nbody
+
+
 @pytest.mark.parametrize("name", scenes.names())
 def test_model_compiles_and_every_element_is_named(name: str) -> None:
     scene = scenes.load(name)

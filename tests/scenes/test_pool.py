@@ -75,6 +75,15 @@ def test_stale_cache_file_is_not_trusted(cache_dir: Path) -> None:
     assert not load_pool("driver", 50, 0).from_cache
 
 
+def test_files_of_an_older_definition_are_removed(cache_dir: Path) -> None:
+    good = load_pool("driver", 40, 0)
+    old = Path(good.cache_path).with_name("pool-driver-n40-s0-0123456789abcdef.npz")
+    old.write_bytes(Path(good.cache_path).read_bytes())
+    Path(good.cache_path).unlink()
+    load_pool("driver", 40, 0)
+    assert not old.exists() and Path(good.cache_path).exists()
+
+
 def test_same_seed_gives_bit_identical_features(cache_dir: Path) -> None:
     scene = scenes.load("driver")
     a = build_pool(scene, 300, 11)
