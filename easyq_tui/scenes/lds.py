@@ -65,7 +65,7 @@ class LDS(Scene):
     lower: ClassVar[np.ndarray] = np.tile(-INPUT_BOUND, INTERVALS)
     upper: ClassVar[np.ndarray] = np.tile(INPUT_BOUND, INTERVALS)
     trace_bodies: ClassVar[tuple[str, ...]] = ("bead1", "bead2", "bead3")
-    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -11.0, 5.5)
+    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -13.0, 5.0)
     camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 4.6)
     side_offset: ClassVar[tuple[float, float, float]] = (3.0, 0.0, 0.0)
     version: ClassVar[str] = "lds-1"
