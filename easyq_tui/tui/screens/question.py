@@ -237,12 +237,14 @@ class QuestionScreen(Screen[None]):
         self.query_one(FeatureTable).show(self.names, question.features_a, question.features_b)
         self.query_one("#prediction", Static).update(prediction_text(question))
         self.query_one(BeliefPanel).show(self.names, message.belief)
-        self.query_one("#belief").border_subtitle = f"after {message.belief.n_answers} answers"
+        n = message.belief.n_answers
+        self.query_one("#belief").border_subtitle = (
+            f"after {n} answer{'s' if n != 1 else ''}" if n else "prior: no answers yet"
+        )
         self.query_one(InfoHistory).show(message.history, message.costs)
         self.query_one(StoppingPanel).show(
             question.info_gain, question.cost, question.stop_value, question.worth_asking
         )
-        panel.loading = False
         self.busy = False
         self._show_status()
         self.easyq.show_question_in_viewer(question)
@@ -265,15 +267,17 @@ class QuestionScreen(Screen[None]):
     @on(LearnerFailed)
     def learner_failed(self, message: LearnerFailed) -> None:
         """Show the failure; the session file holds every answer up to the last one saved."""
-        self.query_one("#question-panel").loading = False
         self.busy = False
         self.notify(message.error, title="Could not continue", severity="error", timeout=10)
 
     # ---- helpers -----------------------------------------------------------------------
 
+    def watch_busy(self, busy: bool) -> None:
+        # A tint, not a spinner: an animation would take the CPU from the learner's worker.
+        self.set_class(busy, "-busy")
+
     def _set_busy(self, text: str) -> None:
         self.busy = True
-        self.query_one("#question-panel").loading = True
         self.query_one(StoppingPanel).clear(text)
 
     def _show_status(self) -> None:

@@ -27,10 +27,10 @@ def record_text(record: Any) -> str:
     probs = record.probs
     predicted = f"[{COLOR_A}]A[/] {percent(probs.get('A', 0.0))}  [{COLOR_B}]B[/] {percent(probs.get('B', 0.0))}"
     if record.weak:
-        predicted += f"  About equal {percent(probs.get('equal', 0.0))}"
+        predicted += f"  equal {percent(probs.get('equal', 0.0))}"
     return (
-        f"Answer: [b]{ANSWER_WORDS.get(record.answer, record.answer)}[/b] after {record.seconds:.1f} s   "
-        f"Expected information {record.info_gain:.2f} bits   Predicted: {predicted}"
+        f"Answer: [b]{ANSWER_WORDS.get(record.answer, record.answer)}[/b] ({record.seconds:.1f} s) · "
+        f"{record.info_gain:.2f} bits · predicted {predicted}"
     )
 
 
