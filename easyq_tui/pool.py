@@ -100,6 +100,7 @@ def raw_features(
         if progress:
             progress(n, n)
         return out
+    _ = scene.model  # compile once here, not once per racing worker thread
     starts = range(0, n, CHUNK)
     out = np.empty((n, scene.d))
     done = 0
