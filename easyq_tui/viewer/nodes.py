@@ -345,3 +345,70 @@ def build_copy(
             f"{prefix}/{names[b]}/marker", radius=marker_radius, color=tint, subdivisions=2
         )
     return CopyNodes(root, bodies, geoms, label_handle, traces, markers)
+
+
+class PoseWriter:
+    """Assigns the poses of many body frames per animation frame, cheaply.
+
+    viser's `handle.position = ...` runs `np.allclose` and a cast per assignment (about
+    25 us each); Fetch needs 2 copies x 14 bodies x 2 properties per frame. This does the
+    unchanged-value check for all bodies at once with numpy and then queues exactly the
+    messages the setters would (SetPositionMessage / SetOrientationMessage), keeping the
+    handles' server-side state in sync. It relies on viser 1.1 internals (pinned to the
+    minor version); when they are missing it falls back to the public setters.
+
+    Args:
+        scene: `server.scene`.
+        handles: the body-frame handles, in the order of the pose rows passed to write().
+    """
+
+    def __init__(self, scene: Any, handles: list[Any]) -> None:
+        self._handles = handles
+        self._names = [h.name for h in handles]
+        self._pos = np.array([h.position for h in handles], dtype=np.float64).reshape(-1, 3)
+        self._quat = np.array([h.wxyz for h in handles], dtype=np.float64).reshape(-1, 4)
+        try:
+            from viser import _messages
+
+            self._queue = scene._queue_scene_message
+            self._set_pos = _messages.SetPositionMessage
+            self._set_quat = _messages.SetOrientationMessage
+            _ = [h._impl.position for h in handles], [h._impl.wxyz for h in handles]
+            self.fast = True
+        except (AttributeError, ImportError):
+            self.fast = False
+
+    def write(self, position: np.ndarray, wxyz: np.ndarray) -> int:
+        """Pose every handle; only changed values are sent.
+
+        Args:
+            position: (m, 3) positions, one row per handle.
+            wxyz: (m, 4) orientations.
+
+        Returns:
+            The number of messages queued.
+        """
+        if not self.fast:
+            for h, p, q in zip(self._handles, position, wxyz, strict=True):
+                h.position = p
+                h.wxyz = q
+            return 2 * len(self._handles)
+        # Someone (show_pair, a test) may have moved a handle through its setter.
+        for i, h in enumerate(self._handles):
+            self._pos[i] = h._impl.position
+            self._quat[i] = h._impl.wxyz
+        dp = np.abs(position - self._pos).max(axis=1) > 1e-9 if len(position) else []
+        dq = np.abs(wxyz - self._quat).max(axis=1) > 1e-9 if len(wxyz) else []
+        pos_list, quat_list = position.tolist(), wxyz.tolist()
+        sent = 0
+        for i in np.flatnonzero(dp):
+            h = self._handles[i]
+            h._impl.position[:] = position[i]
+            self._queue(self._set_pos(self._names[i], tuple(pos_list[i])))
+            sent += 1
+        for i in np.flatnonzero(dq):
+            h = self._handles[i]
+            h._impl.wxyz[:] = wxyz[i]
+            self._queue(self._set_quat(self._names[i], tuple(quat_list[i])))
+            sent += 1
+        return sent

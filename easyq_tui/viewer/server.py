@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from easyq_tui.viewer.nodes import CopyNodes, build_copy, model_visuals
+from easyq_tui.viewer.nodes import CopyNodes, PoseWriter, build_copy, model_visuals
 from easyq_tui.viewer.playback import Playback
 
 if TYPE_CHECKING:  # the viewer needs only the arrays of these
@@ -139,6 +139,7 @@ class Viewer:
         self._copies: dict[str, CopyNodes] = {}
         self._gui: dict[str, Any] = {}
         self._tracks: dict[str, _Track] = {}
+        self._writers: dict[str, tuple[PoseWriter, np.ndarray]] = {}
         self._mode = "rest"  # "rest" (no question yet) | "pair" | "single"
         self._title = ""
         self._status = ""
@@ -396,6 +397,9 @@ class Viewer:
                 for b in (*track.still, *track.moving):
                     copy.bodies[b].position = track.xpos[0, b]
                     copy.bodies[b].wxyz = track.xquat[0, b]
+                moving = np.array(track.moving, dtype=int)
+                writer = PoseWriter(server.scene, [copy.bodies[b] for b in track.moving])
+                self._writers[key] = (writer, moving)
                 for handle, points in zip(
                     copy.traces, track.traces or [None] * len(copy.traces), strict=True
                 ):
@@ -437,19 +441,15 @@ class Viewer:
                 return
             with server.atomic():
                 for key, track in self._tracks.items():
-                    bodies = self._copies[key].bodies
+                    writer, moving = self._writers[key]
                     k = track.frame(t)
-                    pos, quat = track.xpos[k], track.xquat[k]
-                    for b in track.moving:
-                        frame = bodies[b]
-                        frame.position = pos[b]
-                        frame.wxyz = quat[b]
+                    writer.write(track.xpos[k, moving], track.xquat[k, moving])
                 now = time.monotonic()
                 due = now - self._last_slider >= _SLIDER_PERIOD or not self._playback.playing
                 if due and "time" in self._gui:
                     self._last_slider = now
                     self._gui["time"].value = round(t, 2)
-        server.flush()
+        # No flush: leaving atomic() wakes viser's sender, which batches within 1/60 s.
 
     def _on_seek(self, t: float) -> None:
         self._playback.seek(t)
