@@ -370,7 +370,8 @@ def format_table(results: Sequence[SceneResult]) -> str:
     )
     lines = [header, "-" * len(header)]
     for r in results:
-        n = f"{r.participants} participants ({r.finished} finished)"
+        people = "participant" if r.participants == 1 else "participants"
+        n = f"{r.participants} {people} ({r.finished} finished)"
         lines.append(f"{r.scene:<8} {n}")
         lines.append(
             f"{'':<8} {'easy to choose (1-7, per question)':<36} {_ms(r.easy[vr]):>16} "

@@ -133,7 +133,7 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
     # The lab's analysis reads it back.
     assert main(["analyze", str(path), "--out", str(tmp_path / "figs")]) == 0
     out = capsys.readouterr().out
-    assert "lds" in out and "1 participants (1 finished)" in out
+    assert "lds" in out and "1 participant (1 finished)" in out
     assert (tmp_path / "figs" / "fig6.png").stat().st_size > 5000
 
 
