@@ -129,19 +129,25 @@ def _xlogx(p: float) -> float:
     return p * math.log(p)
 
 
+# atanh(u) / u for u^2 <= 1/9: a degree-7 Chebyshev fit in u^2 (log1p error < 2e-13 in float64).
+ATANH_FIT = (0.9999999999998355, 0.3333333334393489, 0.19999998345625736, 0.14285822237441928, 0.11107524529105464, 0.09156484955622839, 0.07030301828445268, 0.10037314258755717)
+
+
+def weak_constants(dtype: type) -> tuple:
+    """(1, 2, ATANH_FIT...) in the kernel's float type, so float32 loops stay float32."""
+    return tuple(dtype(v) for v in (1.0, 2.0, *ATANH_FIT))
+
+
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _atanh_series(u2: float) -> float:
-    """atanh(u) / u = sum_k u^2k / (2k + 1) for u^2 <= 1/9 (10 terms: rel. error < 2e-10)."""
-    acc = 0.05263157894736842
-    acc = acc * u2 + 0.058823529411764705
-    acc = acc * u2 + 0.06666666666666667
-    acc = acc * u2 + 0.07692307692307693
-    acc = acc * u2 + 0.09090909090909091
-    acc = acc * u2 + 0.1111111111111111
-    acc = acc * u2 + 0.14285714285714285
-    acc = acc * u2 + 0.2
-    acc = acc * u2 + 0.3333333333333333
-    acc = acc * u2 + 1.0
+def _atanh_series(u2, c):  # noqa: ANN001, ANN202
+    acc = c[9]
+    acc = acc * u2 + c[8]
+    acc = acc * u2 + c[7]
+    acc = acc * u2 + c[6]
+    acc = acc * u2 + c[5]
+    acc = acc * u2 + c[4]
+    acc = acc * u2 + c[3]
+    acc = acc * u2 + c[2]
     return acc
 
 
@@ -188,18 +194,41 @@ def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int) -> float:
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, objective: int) -> float:
-    """Information gain (bits, objective 0) or volume removal (1) of one weak pair.
+def _pair_weak_volume(ai, aj, dd, c) -> float:
+    """Volume removal of one weak pair: 1 - sum_q (mean_w P_q)^2."""
+    m = ai.shape[0]
+    one = c[0]
+    pa_sum = one - one
+    pb_sum = one - one
+    for k in range(m):
+        a = ai[k]
+        b = aj[k]
+        sa = a + dd[k] * b
+        sb = b + dd[k] * a
+        q = one / (sa * sb)
+        pa_sum += a * sb * q
+        pb_sum += b * sa * q
+    pa_bar = np.float64(pa_sum) / m
+    pb_bar = np.float64(pb_sum) / m
+    pe_bar = max(1.0 - pa_bar - pb_bar, 0.0)
+    return 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, c) -> float:
+    """Information gain (bits) of one weak pair; arrays float32 or float64, c = weak_constants.
 
     With D = e^delta: P_A = a / (a + D b), P_B = b / (b + D a), P_E = (D^2 - 1) P_A P_B, and
     H = (1 - P_B)(log s_A - log a) + (1 - P_A)(log s_B - log b) - P_E log(D^2 - 1).
     log s_A = max(log a, log D b) + log1p(min / max), the log1p from a short series, so the
-    loop has no library calls and vectorises.
+    loop has no library calls and vectorises (float32 doubles the lanes).
     """
     m = ai.shape[0]
-    pa_sum = 0.0
-    pb_sum = 0.0
-    h_sum = 0.0
+    one = c[0]
+    two = c[1]
+    pa_sum = one - one
+    pb_sum = one - one
+    h_sum = one - one
     for k in range(m):
         a = ai[k]
         b = aj[k]
@@ -207,17 +236,12 @@ def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, objective: int) -> float:
         da = dd[k] * a
         sa = a + db
         sb = b + da
-        if objective == 1:
-            q = 1.0 / (sa * sb)
-            pa_sum += a * sb * q
-            pb_sum += b * sa * q
-            continue
         ma = max(a, db)
         mb = max(b, da)
         # One division for 1/s_A, 1/s_B and the two series arguments.
         ga = sa * (ma + sa)
         gb = sb * (mb + sb)
-        q = 1.0 / (ga * gb)
+        q = one / (ga * gb)
         qa = gb * q
         qb = ga * q
         pa = a * (ma + sa) * qa
@@ -226,17 +250,16 @@ def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, objective: int) -> float:
         ua = (sa - ma) * sa * qa
         ub = (sb - mb) * sb * qb
         # log s = log max + 2 atanh(u) (= log(1 + min / max)), from a short series.
-        lsa = max(ri[k], rj[k] + dl[k]) + 2.0 * ua * _atanh_series(ua * ua)
-        lsb = max(rj[k], ri[k] + dl[k]) + 2.0 * ub * _atanh_series(ub * ub)
+        lsa = max(ri[k], rj[k] + dl[k]) + two * ua * _atanh_series(ua * ua, c)
+        lsb = max(rj[k], ri[k] + dl[k]) + two * ub * _atanh_series(ub * ub, c)
         pe = e1[k] * pa * pb
-        h_sum += (1.0 - pb) * (lsa - ri[k]) + (1.0 - pa) * (lsb - rj[k]) - pe * le[k]
+        h_sum += (one - pb) * (lsa - ri[k]) + (one - pa) * (lsb - rj[k]) - pe * le[k]
         pa_sum += pa
         pb_sum += pb
-    pa_bar = pa_sum / m
-    pb_bar = pb_sum / m
+    pa_bar = np.float64(pa_sum) / m
+    pb_bar = np.float64(pb_sum) / m
+    h_sum = np.float64(h_sum)
     pe_bar = max(1.0 - pa_bar - pb_bar, 0.0)
-    if objective == 1:
-        return 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
     h_robot = -(_xlogx(pa_bar) + _xlogx(pb_bar) + _xlogx(pe_bar))
     return max((h_robot - h_sum / m) / LN2, 0.0)
 
@@ -264,8 +287,41 @@ def _pair_cost(i: int, j: int, n: int, mode: int, eps: float, feats, cost_vec) -
     return cost_vec[i * n - (i * (i + 1)) // 2 + (j - i - 1)]
 
 
-@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
-def best_pairs(a, r, weak, dd, dl, e1, le, chunk, objective, cost_mode, eps, feats, cost_vec,
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _best_in_row(i, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mode, eps, feats,
+                 cost_vec, ex_ptr, ex_idx):  # noqa: ANN001, ANN202
+    """(value, j) of the best j > i for row i; j = -1 if every j is excluded.
+
+    A plain (not parfor) function: numba's parfor lowering does not vectorise the weak loop.
+    """
+    n = a.shape[0]
+    best = -1e300
+    bj = -1
+    p = ex_ptr[i]
+    pend = ex_ptr[i + 1]
+    ai = a[i]
+    ri = r[i]
+    ari = ar[i]
+    for j in range(i + 1, n):
+        while p < pend and ex_idx[p] < j:
+            p += 1
+        if p < pend and ex_idx[p] == j:
+            continue
+        if weak and objective == 0:
+            v = _pair_weak(ai, a[j], ri, r[j], dd, dl, e1, le, c)
+        elif weak:
+            v = _pair_weak_volume(ai, a[j], dd, c)
+        else:
+            v = _pair_strict(ai, a[j], ari, ar[j], chunk, objective)
+        v -= _pair_cost(i, j, n, cost_mode, eps, feats, cost_vec)
+        if v > best:
+            best = v
+            bj = j
+    return best, bj
+
+
+@njit(cache=True, parallel=True)
+def best_pairs(a, r, weak, dd, dl, e1, le, c, chunk, objective, cost_mode, eps, feats, cost_vec,
                ex_ptr, ex_idx, out_val, out_j):  # noqa: ANN001, ANN201
     """For each row i, the best j > i: fills out_val[i], out_j[i] (-1 if every j is excluded).
 
@@ -274,6 +330,7 @@ def best_pairs(a, r, weak, dd, dl, e1, le, chunk, objective, cost_mode, eps, fea
         r: (N, M) R - c.
         weak: whether the query is weak (About Equal offered).
         dd, dl, e1, le: (M,) e^delta, delta, e^{2 delta} - 1 and log(e^{2 delta} - 1) (0 if delta = 0).
+        c: weak_constants of the arrays' float type (a, r, dd, ... may be float32 when weak).
         chunk: samples per product in the strict kernel.
         objective: 0 information gain (bits), 1 volume removal.
         cost_mode, eps, feats, cost_vec: see `_pair_cost`.
@@ -283,29 +340,14 @@ def best_pairs(a, r, weak, dd, dl, e1, le, chunk, objective, cost_mode, eps, fea
     ar = a * r
     for f in prange((n + 1) // 2):
         # Fold row f with row n - 1 - f so that both threads get the same amount of work.
-        for side in range(2):
-            i = np.int64(f) if side == 0 else np.int64(n - 1) - np.int64(f)
-            if side == 1 and i == np.int64(f):
-                break
-            best = -1e300
-            bj = -1
-            p = ex_ptr[i]
-            pend = ex_ptr[i + 1]
-            ai = a[i]
-            ri = r[i]
-            ari = ar[i]
-            for j in range(i + 1, n):
-                while p < pend and ex_idx[p] < j:
-                    p += 1
-                if p < pend and ex_idx[p] == j:
-                    continue
-                if weak:
-                    v = _pair_weak(ai, a[j], ri, r[j], dd, dl, e1, le, objective)
-                else:
-                    v = _pair_strict(ai, a[j], ari, ar[j], chunk, objective)
-                v -= _pair_cost(i, j, n, cost_mode, eps, feats, cost_vec)
-                if v > best:
-                    best = v
-                    bj = j
-            out_val[i] = best
-            out_j[i] = bj
+        lo = np.int64(f)
+        hi = np.int64(n - 1) - lo
+        v, j = _best_in_row(lo, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mode, eps,
+                            feats, cost_vec, ex_ptr, ex_idx)
+        out_val[lo] = v
+        out_j[lo] = j
+        if hi != lo:
+            v, j = _best_in_row(hi, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mode,
+                                eps, feats, cost_vec, ex_ptr, ex_idx)
+            out_val[hi] = v
+            out_j[hi] = j

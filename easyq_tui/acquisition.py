@@ -312,14 +312,24 @@ def best_pair(
         le = np.where(dl > 0, np.log(np.where(dl > 0, e1, 1.0)), 0.0)
     # A chunk's product of (a_i + a_j) stays within e^(+-600).
     chunk = int(max(1, min(m, 600.0 // (half + LN2))))
+    # The weak loop is arithmetic-bound: float32 doubles its SIMD lanes. It only ranks the pairs;
+    # the winner's value is recomputed in float64 below. Wide rewards keep float64 (range).
+    ftype = np.float32 if weak and half <= 15.0 and dl.max() <= 10.0 else np.float64
+    a, r, dd, dl, e1, le = (np.ascontiguousarray(x, dtype=ftype)
+                            for x in (np.exp(r), r, np.exp(dl), dl, e1, le))
     out_val = np.empty(n)
     out_j = np.empty(n, dtype=np.int64)
-    _kernels.best_pairs(np.exp(r), r, weak, np.exp(dl), dl, e1, le, chunk,
+    _kernels.best_pairs(a, r, weak, dd, dl, e1, le, _kernels.weak_constants(ftype), chunk,
                         0 if method == "information" else 1, mode, eps, f, cost_vec, ptr, idx,
                         out_val, out_j)
     out_val[out_j < 0] = -np.inf
     i = int(np.argmax(out_val))
-    return i, int(out_j[i]), float(out_val[i])
+    j = int(out_j[i])
+    psi = (f[i] - f[j])[None, :]
+    value = float(OBJECTIVES[method](psi, w, delta, beta)[0])
+    if cost is not None:
+        value -= float(np.asarray(cost(psi), dtype=float)[0])
+    return i, j, value
 
 
 def _random_pair(f: np.ndarray, w: np.ndarray, delta: float | np.ndarray,
