@@ -142,10 +142,10 @@ class StudyApp(App[int]):
             self.viewer.set_answer_handler(None)
 
     # viewer helpers: the viewer is optional and never raises into the screens
-    def viewer_pair(self, a: Any, b: Any, title: str) -> None:
+    def viewer_pair(self, a: Any, b: Any, title: str, status: str) -> None:
         if self.viewer is not None:
             self.viewer.show_pair(a, b, title=title, weak=False)
-            self.viewer.set_status(title)
+            self.viewer.set_status(status)
 
     def viewer_status(self, text: str) -> None:
         if self.viewer is not None:
@@ -345,7 +345,8 @@ class StudyQuestionScreen(_StudyScreen):
         question = self.session.next_question()
         if question is not None and self.study_app.viewer is not None:
             a, b = self.session.rollout(question.i), self.session.rollout(question.j)
-            self.study_app.viewer_pair(a, b, f"Question {question.number} of {self.total}")
+            self.study_app.viewer_pair(a, b, f"Question {question.number} of {self.total}",
+                                       "Which do you prefer? Answer here or in the terminal.")
         self.post_message(StudyQuestionReady(question))
 
     @work(thread=True, exclusive=True, group="study", exit_on_error=False)
@@ -425,6 +426,7 @@ class StudyQuestionScreen(_StudyScreen):
         self.phase = "easy"
         self.items_at = time.monotonic()
         self.query_one("#panel").border_subtitle = ""
+        self.study_app.viewer_status("Thank you. Please answer two short questions in the terminal.")
         self.query_one("#items", Static).update(
             f"[b]{study.EASY_ITEM}[/b]\n{likert_scale()}\nPress 1 (disagree) … 7 (agree)."
         )
@@ -488,7 +490,8 @@ class FinalScreen(_StudyScreen):
                                         max_evaluations=self.study_app.final_evaluations)
             a, b = study.final_controls(final, "A"), study.final_controls(final, "B")
             if self.study_app.viewer is not None:
-                self.study_app.viewer_pair(scene.rollout(a), scene.rollout(b), "Final: A or B")
+                self.study_app.viewer_pair(scene.rollout(a), scene.rollout(b), "Final comparison",
+                                           "Watch both, then rate them in the terminal.")
             fa, fb = scene.features(np.stack([a, b]))
             self.post_message(StudyFinalReady(final, fa, fb))
         except Exception as exc:  # noqa: BLE001

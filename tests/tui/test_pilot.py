@@ -8,7 +8,11 @@ from easyq_tui.engine import LoopSession
 from easyq_tui.tui.app import make_app
 from easyq_tui.tui.messages import AnswerGiven
 from easyq_tui.tui.screens.finish import FinishScreen
-from easyq_tui.tui.screens.question import STOP_REASON_PERSON, QuestionScreen
+from easyq_tui.tui.screens.question import (
+    STOP_REASON_ALL_ASKED,
+    STOP_REASON_PERSON,
+    QuestionScreen,
+)
 from easyq_tui.tui.screens.replay import ReplayScreen
 from tests.tui.helpers import footer_keys, settle, text_of
 
@@ -162,6 +166,7 @@ async def test_the_last_question_of_a_capped_session_ends_on_the_finish_screen(n
         await pilot.press("1", "2")
         await settle(pilot)
         assert isinstance(app.screen, FinishScreen)
+        assert STOP_REASON_ALL_ASKED in text_of(pilot, "#finish-summary")
     assert saved_answers(session) == ["A", "B"]
     resumed = LoopSession.open(session.path)
     assert resumed.next_question() is None
@@ -209,3 +214,22 @@ async def test_replay_steps_through_the_answers_read_only(new_session) -> None:
         await settle(pilot)
         assert "moved" in text_of(pilot, "#belief")
     assert session.path.read_bytes() == before
+
+
+async def test_layout_survives_a_resize_down_to_80x24(new_session) -> None:
+    session = new_session()
+    app = make_app(session)
+    async with app.run_test(size=(140, 45)) as pilot:
+        await settle(pilot)
+        await pilot.resize_terminal(80, 24)
+        await settle(pilot)
+        screen = app.screen
+        for selector in ("#status", "#question-panel", "#belief", "#history", "#stopping", "Footer"):
+            region = screen.query_one(selector).region
+            assert region.width > 0 and region.height > 0, selector
+            assert region.right <= 80 and region.bottom <= 24, selector
+        table = text_of(pilot, "#features")
+        for name in session.scene.feature_names:
+            assert name in table  # every feature row is still on screen
+        assert "Question 1" in screen.query_one("#question-panel").border_title
+        assert footer_keys(pilot)["A"]

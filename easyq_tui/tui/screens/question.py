@@ -37,6 +37,7 @@ ANSWER_ACTIONS = frozenset({"answer", "undo", "finish"})
 
 STOP_REASON_THEOREM = "the best question was no longer worth its cost (Theorem 3)"
 STOP_REASON_PERSON = "you chose to finish"
+STOP_REASON_ALL_ASKED = "every question of this session was asked"
 
 METHOD_WORDS = {
     "information": "information gain",
@@ -226,7 +227,11 @@ class QuestionScreen(Screen[None]):
         """Display the question the learner chose (or move on to the finish screen)."""
         question = message.question
         if question is None:
-            self.easyq.show_finish()
+            if self.session.finished:
+                self.easyq.show_finish()
+            else:  # every question this session may ask was answered
+                self._set_busy("Finishing…")
+                self.finish_session(STOP_REASON_ALL_ASKED)
             return
         self.question = question
         panel = self.query_one("#question-panel")
