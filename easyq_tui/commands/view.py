@@ -1,18 +1,114 @@
-"""`easyq view`: not built yet (see the issue that owns it)."""
+"""`easyq view`: browse the trajectories of a pool in the 3D viewer, two at a time.
+
+Pick pool indices for A and B in the browser (number inputs) or draw a random pair; the
+two play side by side, with their feature values in the panel. Runs until Ctrl-C.
+"""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "(view: not built yet)"
+HELP = "browse a pool's trajectories side by side in the browser (3D viewer)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """No arguments yet."""
+    """--scene, --pool, --seed, --host, --port."""
+    parser.add_argument(
+        "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
+    )
+    parser.add_argument(
+        "--pool", type=int, default=1000, metavar="N", help="pool size (default 1000)"
+    )
+    parser.add_argument("--seed", type=int, default=0, metavar="K", help="pool seed (default 0)")
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="viewer address (default 127.0.0.1, this machine only)"
+    )
+    parser.add_argument(
+        "--port", type=int, default=8080, help="viewer port (default 8080; 0 = any free port)"
+    )
+
+
+def feature_lines(names, a, b) -> str:
+    """A markdown table of the normalised features of A and B.
+
+    Args:
+        names: (d,) feature names.
+        a: (d,) features of A.
+        b: (d,) features of B.
+    """
+    rows = ["| feature | A | B |", "|---|---:|---:|"]
+    rows += [f"| {n} | {x:.3f} | {y:.3f} |" for n, x, y in zip(names, a, b, strict=True)]
+    return "\n".join(rows)
 
 
 def main(args: argparse.Namespace) -> int:
-    """Refuse clearly until the command exists."""
-    from easyq_tui.errors import EasyqError
+    """Start the viewer on a pool and serve until Ctrl-C."""
+    import sys
+    import threading
 
-    raise EasyqError("'view' is not built yet")
+    import numpy as np
+
+    from easyq_tui import scenes
+    from easyq_tui.commands.normalise import progress_bar
+    from easyq_tui.errors import EasyqError
+    from easyq_tui.pool import load_pool
+    from easyq_tui.viewer import Viewer, host_warning
+
+    if not 0 <= args.port <= 65535:
+        raise EasyqError(f"port must be between 0 and 65535, got {args.port}")
+    scene = scenes.load(args.scene)
+    with progress_bar(f"pool {scene.name} N={args.pool}") as progress:
+        pool = load_pool(scene, args.pool, args.seed, progress=progress)
+    warning = host_warning(args.host)
+    if warning:
+        sys.stderr.write(warning + "\n")
+    viewer = Viewer(scene, host=args.host, port=args.port)
+    try:
+        url = viewer.start()
+    except OSError as exc:
+        raise EasyqError(
+            f"cannot listen on {args.host}:{args.port} ({exc.strerror or exc})"
+        ) from exc
+    rng = np.random.default_rng(args.seed)
+    cache: dict[int, object] = {}
+    lock = threading.Lock()
+
+    def rollout(i: int):
+        if i not in cache:
+            cache[i] = scene.rollout(pool.controls[i])
+        return cache[i]
+
+    gui = viewer.server.gui
+    with gui.add_folder("Pool"):
+        gui.add_markdown(f"{scene.name}: {pool.size} trajectories (seed {pool.seed})")
+        index_a = gui.add_number("A (index)", 0, min=0, max=pool.size - 1, step=1)
+        index_b = gui.add_number("B (index)", 1, min=0, max=pool.size - 1, step=1)
+        random_pair = gui.add_button("Next random pair")
+        table = gui.add_markdown("")
+
+    def show() -> None:
+        with lock:  # number callbacks arrive on viser's thread pool
+            i = int(np.clip(int(index_a.value), 0, pool.size - 1))
+            j = int(np.clip(int(index_b.value), 0, pool.size - 1))
+            viewer.show_pair(rollout(i), rollout(j), title=f"A = #{i}, B = #{j}", weak=False)
+            table.content = feature_lines(scene.feature_names, pool.features[i], pool.features[j])
+
+    def draw_random(_event=None) -> None:
+        i, j = rng.choice(pool.size, size=2, replace=False)
+        index_a.value, index_b.value = int(i), int(j)  # each assignment calls show()
+
+    index_a.on_update(lambda _e: show())
+    index_b.on_update(lambda _e: show())
+    random_pair.on_click(draw_random)
+    show()
+    print(
+        f"viewer: {url}  ({scene.name}, pool N={pool.size}, seed {pool.seed}; Ctrl-C to stop)",
+        flush=True,
+    )
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.stop()
+    return 0

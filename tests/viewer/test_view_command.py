@@ -1,0 +1,114 @@
+"""`easyq view` as a user runs it: a real process, a websocket client, Ctrl-C."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from .fake_client import FakeClient
+
+
+def start_view(tmp_path, *extra: str) -> tuple[subprocess.Popen, str]:
+    env = dict(os.environ, EASYQ_CACHE_DIR=str(tmp_path / "cache"))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "easyq_tui",
+            "view",
+            "--scene",
+            "driver",
+            "--pool",
+            "12",
+            "--port",
+            "0",
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    line = proc.stdout.readline()
+    m = re.search(r"http://[^ ]+:(\d+)/", line)
+    if m is None:
+        proc.kill()
+        raise AssertionError(f"no URL printed: {line!r} {proc.stderr.read()}")
+    return proc, line
+
+
+def stop(proc: subprocess.Popen) -> tuple[int, str]:
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, proc.stderr.read()
+
+
+def button_uuid(messages, label: str) -> str:
+    for m in messages:
+        if m["type"] == "GuiButtonMessage" and m.get("props", {}).get("label") == label:
+            return m["uuid"]
+    raise AssertionError(f"no button {label!r}")
+
+
+@pytest.mark.slow
+def test_view_serves_pool_pairs_switches_on_random_and_stops_on_ctrl_c(tmp_path):
+    # All addresses, to see the warning too; the client still comes in over loopback.
+    proc, line = start_view(tmp_path, "--host", "0.0.0.0")
+    assert "http://127.0.0.1:" in line
+    try:
+        port = int(re.search(r":(\d+)/", line).group(1))
+        client = FakeClient(port)
+        try:
+            msgs = client.wait_for(
+                lambda m: (
+                    any(x["type"] == "GuiButtonMessage" for x in m)
+                    and any(x["type"] == "GuiNumberMessage" for x in m)
+                )
+            )
+            assert "A = #0, B = #1" in str(msgs)
+            n_traces = sum(
+                x["type"] == "SceneNodeUpdateMessage" and "points" in x["updates"] for x in msgs
+            )
+            client.click(button_uuid(msgs, "Next random pair"))
+            client.wait_for(
+                lambda m: (
+                    sum(
+                        x["type"] == "SceneNodeUpdateMessage" and "points" in x["updates"]
+                        for x in m
+                    )
+                    > n_traces
+                )
+            )
+        finally:
+            client.close()
+    finally:
+        code, err = stop(proc)
+    assert code == 0, err
+    assert "Traceback" not in err
+    assert "anyone" in err and "0.0.0.0" in err
+
+
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["--scene", "nope"], "unknown scene"),
+        (["--port", "70000"], "port must be"),
+        (["--pool", "1"], "at least 2"),
+    ],
+)
+def test_view_bad_arguments_are_one_line_errors(tmp_path, monkeypatch, capsys, args, text):
+    from easyq_tui.cli import main
+
+    monkeypatch.setenv("EASYQ_CACHE_DIR", str(tmp_path / "cache"))
+    assert main(["view", *args]) == 2
+    err = capsys.readouterr().err
+    assert text in err and err.startswith("easyq view: error:") and err.count("\n") == 1
