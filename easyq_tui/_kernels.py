@@ -68,16 +68,18 @@ def _log_density(th, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001
     return total
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def log_posterior(theta, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001, ANN201
     """(S,) unnormalised log posterior of each row of theta (S, p)."""
     out = np.empty(theta.shape[0])
-    for s in prange(theta.shape[0]):
+    for s in range(theta.shape[0]):
         out[s] = _log_density(theta[s], psi, answers, weak, layout, fixed, bounds)
     return out
 
 
-@njit(cache=True, parallel=True)
+# Serial on purpose: an update is a few ms of work, and on a shared 2-core machine parallel
+# threads that wait for each other were 5x slower than one thread (measured: 250 vs 47 ms).
+@njit(cache=True)
 def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001, ANN201
     """Random-walk Metropolis on every chain (row of theta), in place.
 
@@ -92,8 +94,8 @@ def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  
     """
     c, p = theta.shape
     acc = np.zeros(c, dtype=np.int64)
-    for ch in prange(c):
-        prop = np.empty(p)
+    prop = np.empty(p)
+    for ch in range(c):
         for s in range(z.shape[0]):
             for i in range(p):
                 prop[i] = theta[ch, i] + z[s, ch, i]

@@ -42,11 +42,11 @@ class SamplerConfig:
     """
 
     n_samples: int = 100
-    burn_in: int = 60
-    steps: int = 90
-    adapt_every: int = 15
+    burn_in: int = 20
+    steps: int = 30
+    adapt_every: int = 10
     init_factor: int = 10
-    warm_steps: int = 60
+    warm_steps: int = 30
     delta_max: float = 3.0
     beta_min: float = 0.1
     beta_max: float = 10.0
@@ -187,9 +187,8 @@ def sample_posterior(
         beta: the known rationality, or "learn" to sample it jointly.
         config: sampler settings.
         init: optional earlier samples (e.g. the posterior before the last answer) to start the
-            chains from instead of the importance-resampled prior; then only
-            config.burn_in + config.warm_steps steps run in total as well, but the SIR step is
-            skipped.
+            chains from: the importance-resampling start is skipped, and config.warm_steps
+            replace config.steps after the burn-in.
 
     Returns:
         Samples with w (M, d) and delta/beta (M,) when learned.
@@ -251,7 +250,8 @@ def sample_posterior(
 def _proposal(theta: np.ndarray, scale: float) -> np.ndarray:
     """(p, p) Cholesky factor of the proposal covariance: scale^2 * ensemble covariance."""
     p = theta.shape[1]
-    cov = np.cov(theta, rowvar=False).reshape(p, p) + 1e-8 * np.eye(p)
+    # The floor keeps chains moving when the resampled start has few distinct points.
+    cov = np.cov(theta, rowvar=False).reshape(p, p) + 1e-4 * np.eye(p)
     try:
         return scale * np.linalg.cholesky(cov)
     except np.linalg.LinAlgError:
