@@ -258,7 +258,8 @@ class QuestionScreen(Screen[None]):
 
     @on(AnswerRecorded)
     def answer_saved(self, message: AnswerRecorded) -> None:
-        """Nothing to compute: the next question follows from the same worker."""
+        """The answer is on disk: say so (the next question follows from the same worker)."""
+        self._show_status()
 
     @on(AnswerUndone)
     def answer_undone(self, message: AnswerUndone) -> None:
@@ -286,11 +287,16 @@ class QuestionScreen(Screen[None]):
         self.query_one(StoppingPanel).clear(text)
 
     def _show_status(self) -> None:
+        """One line, most important first: the viewer's address survives a narrow terminal."""
         config = self.session.config
-        parts = [f"[b]easyq[/b] {config.scene}"]
-        parts.append(METHOD_WORDS.get(self.question.method if self.question else "", ""))
-        weak = self.question.weak if self.question is not None else config.query_type == "weak"
-        parts.append("About Equal offered" if weak else "strict: A or B")
         url = self.easyq.viewer_url
-        parts.append(f"3D view: [u]{url}[/u]" if url else "no 3D view")
-        self.query_one("#status", Static).update("  ·  ".join(p for p in parts if p))
+        weak = self.question.weak if self.question is not None else config.query_type == "weak"
+        method = self.question.method if self.question is not None else config.methods[0]
+        parts = [
+            f"[b]easyq[/b] {config.scene}",
+            f"3D view: [u]{url}[/u]" if url else "no 3D view",
+            f"{len(self.session.records)} saved",
+            "About Equal offered" if weak else "strict: A or B",
+            METHOD_WORDS.get(method, method),
+        ]
+        self.query_one("#status", Static).update("  ·  ".join(parts))
