@@ -104,7 +104,8 @@ def raw_features(
     starts = range(0, n, CHUNK)
     out = np.empty((n, scene.d))
     done = 0
-    with ThreadPoolExecutor(max_workers=workers) as ex:
+    ex = ThreadPoolExecutor(max_workers=workers)
+    try:
         futures = {ex.submit(scene.raw_features, controls[s : s + CHUNK]): s for s in starts}
         if progress:
             progress(0, n)
@@ -114,6 +115,9 @@ def raw_features(
             done += min(CHUNK, n - s)
             if progress:
                 progress(done, n)
+    finally:
+        # On Ctrl-C (or a failing chunk) drop the queued chunks instead of finishing them.
+        ex.shutdown(wait=True, cancel_futures=True)
     return out
 
 
