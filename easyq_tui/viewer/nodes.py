@@ -296,7 +296,7 @@ def build_copy(
     label_position: np.ndarray,
     tint: tuple[int, int, int],
     trace_bodies: tuple[int, ...],
-    marker_radius: float,
+    marker_radius: dict[int, float],
     trace_thickness: float,
 ) -> CopyNodes:
     """Build one copy's node tree once; later only poses and trace points change.
@@ -310,7 +310,7 @@ def build_copy(
         label_position: (3,) label position in the copy frame.
         tint: RGB of this copy's trace and markers.
         trace_bodies: body ids whose paths are traced.
-        marker_radius: radius of the tinted sphere on each traced body, metres.
+        marker_radius: traced body id -> radius of the tinted sphere riding on it, metres.
         trace_thickness: trace width in screen pixels.
     """
     root = scene.add_frame(prefix, show_axes=False, position=offset)
@@ -342,7 +342,7 @@ def build_copy(
             )
         )
         markers[b] = scene.add_icosphere(
-            f"{prefix}/{names[b]}/marker", radius=marker_radius, color=tint, subdivisions=2
+            f"{prefix}/{names[b]}/marker", radius=marker_radius[b], color=tint, subdivisions=2
         )
     return CopyNodes(root, bodies, geoms, label_handle, traces, markers)
 

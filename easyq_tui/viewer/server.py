@@ -277,27 +277,46 @@ class Viewer:
         xquat = np.array(data.xquat)[None]
         return _Track(30.0, xpos, xquat, (), tuple(self._visuals.bodies), ())
 
-    def _extent(self) -> tuple[np.ndarray, float]:
-        """Top centre of the scene at rest (in a copy's frame) and its size, metres."""
-        data = mujoco.MjData(self._model)
-        mujoco.mj_kinematics(self._model, data)
-        drawn = [v.geom for v in self._visuals.geoms if v.kind != "plane"]
-        if not drawn:
-            return np.zeros(3), 1.0
-        pts = np.array(data.geom_xpos)[drawn]
-        rb = np.array(self._model.geom_rbound)[drawn]
+    def _label_and_markers(self) -> tuple[np.ndarray, dict[int, float]]:
+        """Where the A / B label floats (copy frame) and each traced body's marker radius.
+
+        The label goes above the parts that can move (the robot, the cars, the beads), not
+        above the middle of the static scenery, which may be a long road.
+        """
+        model = self._model
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        geoms = [v.geom for v in self._visuals.geoms if v.kind != "plane"]
+        movable = [
+            g
+            for g in geoms
+            if int(model.body_weldid[model.geom_bodyid[g]]) != 0
+            or int(model.body_mocapid[model.geom_bodyid[g]]) >= 0
+        ]
+        chosen = movable or geoms
+        if not chosen:
+            return np.array([0.0, 0.0, 1.0]), {b: 0.02 for b in self._trace_ids}
+        pts = np.array(data.geom_xpos)[chosen]
+        rb = np.array(model.geom_rbound)[chosen]
         lo = (pts - rb[:, None]).min(axis=0)
         hi = (pts + rb[:, None]).max(axis=0)
         size = float(np.max(hi - lo)) or 1.0
-        top = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 0.05 * size])
-        return top, size
+        # ...but above everything (LDS rails stand higher than the beads on them).
+        every = np.array(data.geom_xpos)[geoms] + np.array(model.geom_rbound)[geoms][:, None]
+        top = max(float(hi[2]), float(every[:, 2].max()))
+        label = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top + 0.15 * size])
+        radii = {}
+        for b in self._trace_ids:
+            own = [model.geom_rbound[g] for g in geoms if model.geom_bodyid[g] == b]
+            radii[b] = 0.25 * float(max(own)) if own else 0.02 * size
+        return label, radii
 
     def _build_scene(self, server: Any) -> None:
         server.scene.set_up_direction("+z")
         server.initial_camera.position = tuple(map(float, self.scene.camera_position))
         server.initial_camera.look_at = tuple(map(float, self.scene.camera_look_at))
         offset = np.asarray(self.scene.side_offset, dtype=float)
-        top, size = self._extent()
+        top, radii = self._label_and_markers()
         for key, sign, text, tint in (("a", -0.5, "A", TINT_A), ("b", 0.5, "B", TINT_B)):
             self._copies[key] = build_copy(
                 server.scene,
@@ -308,11 +327,16 @@ class Viewer:
                 label_position=top,
                 tint=tint,
                 trace_bodies=self._trace_ids,
-                marker_radius=0.015 * size,
+                marker_radius=radii,
                 trace_thickness=4.0,
             )
-        server.scene.add_light_directional(
-            "/light", intensity=1.5, position=(1.0, -1.0, 2.0), wxyz=(0.88, 0.28, 0.36, 0.12)
+        # Plain lights instead of viser's HDRI environment map and shadows: on software
+        # WebGL (no GPU, e.g. headless chromium) the map's prefiltering stalls the first
+        # frame by ~20 s and shadow maps double every render pass.
+        server.scene.configure_environment_map(None)
+        server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        server.scene.add_light_hemisphere(
+            "/fill", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=1.2
         )
 
     def _build_gui(self, server: Any) -> None:

@@ -40,7 +40,7 @@ class Browser:
     """
 
     def __init__(self, chromium: str, url: str, size: tuple[int, int] = (1000, 640)) -> None:
-        self._profile = tempfile.TemporaryDirectory()
+        self._profile = tempfile.TemporaryDirectory(ignore_cleanup_errors=True)
         self.proc = subprocess.Popen(
             [
                 chromium,
