@@ -26,3 +26,12 @@ def test_unknown_command_is_one_line_exit_2() -> None:
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1
     assert "Traceback" not in proc.stderr
+
+
+def test_broken_pipe_is_quiet() -> None:
+    proc = subprocess.run(
+        f"{sys.executable} -m easyq_tui --help | head -c 10 >/dev/null; "
+        f"{sys.executable} -m easyq_tui pool --help | true",
+        shell=True, capture_output=True, text=True,
+    )
+    assert "Traceback" not in proc.stderr
