@@ -12,6 +12,8 @@ reads and decodes every frame the server sends):
 - switch: `show_pair` with a new pair, from the call until the nodes hold the new poses
   and traces (target <= 200 ms), and until the client has received the new traces.
 
+- answer: a websocket client's click on "Prefer A" until the answer handler runs.
+
 The client runs in its own process (as a browser would), so its decoding does not compete
 for this process's GIL.
 
@@ -133,6 +135,52 @@ def _naive_frame(viewer: Any, t: float) -> None:
     viewer.server.flush()
 
 
+def _click_ms(viewer: Any, n: int) -> dict[str, float] | None:
+    """Browser click -> answer handler called: a websocket sends the button's GuiUpdateMessage."""
+    import threading
+
+    import msgspec
+    import viser
+    from websockets.sync.client import connect
+
+    got = threading.Event()
+    viewer.set_answer_handler(lambda answer: got.set())
+    uuid = viewer.gui["A"]._impl.uuid
+    seconds = []
+    with connect(
+        f"ws://127.0.0.1:{viewer.port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
+    ) as ws:
+        ws.send(
+            msgspec.msgpack.encode(
+                dict(
+                    type="ViewerCameraMessage",
+                    wxyz=(1.0, 0.0, 0.0, 0.0),
+                    position=(3.0, 0.0, 2.0),
+                    fov=1.0,
+                    near=0.01,
+                    far=100.0,
+                    image_height=480,
+                    image_width=640,
+                    look_at=(0.0, 0.0, 0.0),
+                    up_direction=(0.0, 0.0, 1.0),
+                )
+            )
+        )
+        time.sleep(0.3)
+        for _ in range(n):
+            got.clear()
+            viewer.set_answer_handler(lambda answer: got.set())  # re-arms the buttons
+            s = time.perf_counter()
+            ws.send(
+                msgspec.msgpack.encode(
+                    dict(type="GuiUpdateMessage", uuid=uuid, updates={"value": True})
+                )
+            )
+            if got.wait(5.0):
+                seconds.append(time.perf_counter() - s)
+    return _stats_ms(seconds) if seconds else None
+
+
 def _setter_frame(viewer: Any, t: float) -> None:
     """Reference: viser's public setters on the moving bodies only, inside atomic()."""
     with viewer.server.atomic():
@@ -200,6 +248,7 @@ def bench_scene(name: str, quick: bool) -> dict[str, Any]:
             arrived = client.next_arrival()
             if arrived is not None and arrived > s:
                 to_client.append(arrived - s)
+        click = _click_ms(viewer, 3 if quick else 10)
         frame = _stats_ms(ours)
         base = _stats_ms(naive)
         switch_ms = _stats_ms(switch)
@@ -217,6 +266,7 @@ def bench_scene(name: str, quick: bool) -> dict[str, Any]:
             "switch_to_client_ms": _stats_ms(to_client) if to_client else None,
             "switch_target_ms": SWITCH_TARGET_MS,
             "switch_ok": switch_ms["median"] <= SWITCH_TARGET_MS,
+            "answer_click_to_handler_ms": click,
         }
     finally:
         client.close()

@@ -93,12 +93,19 @@ def main(args: argparse.Namespace) -> int:
             viewer.show_pair(rollout(i), rollout(j), title=f"A = #{i}, B = #{j}", weak=False)
             table.content = feature_lines(scene.feature_names, pool.features[i], pool.features[j])
 
+    drawing = threading.Event()
+
     def draw_random(_event=None) -> None:
         i, j = rng.choice(pool.size, size=2, replace=False)
-        index_a.value, index_b.value = int(i), int(j)  # each assignment calls show()
+        drawing.set()  # one switch for the pair, not one per number input
+        try:
+            index_a.value, index_b.value = int(i), int(j)
+        finally:
+            drawing.clear()
+        show()
 
-    index_a.on_update(lambda _e: show())
-    index_b.on_update(lambda _e: show())
+    index_a.on_update(lambda _e: drawing.is_set() or show())
+    index_b.on_update(lambda _e: drawing.is_set() or show())
     random_pair.on_click(draw_random)
     show()
     print(
