@@ -154,22 +154,26 @@ def _atanh_series(u2, c):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _strict_sums(ai, aj, ari, arj, k0: int, k1: int):  # noqa: ANN202
-    """sum_k p_k, sum_k (a log a + b log b)_k / s_k and prod_k s_k over samples k0..k1-1."""
-    psum = 0.0
-    tsum = 0.0
+def _strict_sums(ai, aj, ari, arj, k0: int, k1: int, one):  # noqa: ANN001, ANN202
+    """sum_k p_k, sum_k (a log a + b log b)_k / s_k and prod_k s_k over samples k0..k1-1.
+
+    The sums run in the arrays' type (float32 doubles the lanes); the product is float64 for
+    its range.
+    """
+    psum = one - one
+    tsum = one - one
     prod = 1.0
     for k in range(k0, k1):
         s = ai[k] + aj[k]
-        inv = 1.0 / s
+        inv = one / s
         psum += ai[k] * inv
         tsum += (ari[k] + arj[k]) * inv
-        prod *= s
-    return psum, tsum, prod
+        prod *= np.float64(s)
+    return np.float64(psum), np.float64(tsum), prod
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int) -> float:
+def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int, one) -> float:  # noqa: ANN001
     """Information gain (bits, objective 0) or volume removal (1) of one strict pair.
 
     With s = a + b and p = a / s, the human's entropy H(p) = log s - (a log a + b log b) / s
@@ -177,14 +181,14 @@ def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int) -> float:
     """
     m = ai.shape[0]
     if chunk >= m:
-        psum, tsum, prod = _strict_sums(ai, aj, ari, arj, 0, m)
+        psum, tsum, prod = _strict_sums(ai, aj, ari, arj, 0, m, one)
         lsum = math.log(prod)
     else:
         psum = 0.0
         tsum = 0.0
         lsum = 0.0
         for k0 in range(0, m, chunk):
-            p_, t_, prod = _strict_sums(ai, aj, ari, arj, k0, min(k0 + chunk, m))
+            p_, t_, prod = _strict_sums(ai, aj, ari, arj, k0, min(k0 + chunk, m), one)
             psum += p_
             tsum += t_
             lsum += math.log(prod)
@@ -314,7 +318,7 @@ def _best_in_row(i, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mo
         elif weak:
             v = _pair_weak_volume(ai, a[j], dd, c)
         else:
-            v = _pair_strict(ai, a[j], ari, ar[j], chunk, objective)
+            v = _pair_strict(ai, a[j], ari, ar[j], chunk, objective, c[0])
         v -= _pair_cost(i, j, n, cost_mode, eps, feats, cost_vec)
         if v > best:
             best = v

@@ -312,9 +312,9 @@ def best_pair(
         le = np.where(dl > 0, np.log(np.where(dl > 0, e1, 1.0)), 0.0)
     # A chunk's product of (a_i + a_j) stays within e^(+-600).
     chunk = int(max(1, min(m, 600.0 // (half + LN2))))
-    # The weak loop is arithmetic-bound: float32 doubles its SIMD lanes. It only ranks the pairs;
-    # the winner's value is recomputed in float64 below. Wide rewards keep float64 (range).
-    ftype = np.float32 if weak and half <= 15.0 and dl.max() <= 10.0 else np.float64
+    # float32 doubles the SIMD lanes (measured 3x faster). It only ranks the pairs; the winner's
+    # value is recomputed in float64 below. Wide rewards keep float64 (range).
+    ftype = np.float32 if half <= 15.0 and dl.max() <= 10.0 else np.float64
     a, r, dd, dl, e1, le = (np.ascontiguousarray(x, dtype=ftype)
                             for x in (np.exp(r), r, np.exp(dl), dl, e1, le))
     out_val = np.empty(n)

@@ -148,8 +148,9 @@ def test_bad_input() -> None:
         best_pair(np.zeros((3, 3)), w)
 
 
-def test_float32_weak_kernel_ranks_like_float64() -> None:
-    """The weak kernel ranks in float32; every row's best value matches float64 within 1e-5."""
+@pytest.mark.parametrize("weak", [False, True])
+def test_float32_kernel_ranks_like_float64(weak) -> None:  # noqa: ANN001
+    """The kernel ranks in float32; every row's best value matches float64 within 1e-5."""
     from easyq_tui import _kernels
 
     rng = np.random.default_rng(15)
@@ -158,18 +159,18 @@ def test_float32_weak_kernel_ranks_like_float64() -> None:
     w = uniform_ball(m, 4, rng)
     r = f @ w.T
     r -= (r.max(0) + r.min(0)) / 2
-    dl = rng.uniform(0.0, 2.0, m)
+    dl = rng.uniform(0.0, 2.0, m) if weak else np.zeros(m)
     e1 = np.expm1(2 * dl)
+    le = np.log(np.where(dl > 0, e1, 1.0))
     out = {}
     for ftype in (np.float32, np.float64):
-        arrs = [np.ascontiguousarray(x, dtype=ftype)
-                for x in (np.exp(r), r, np.exp(dl), dl, e1, np.log(e1))]
+        arrs = [np.ascontiguousarray(x, dtype=ftype) for x in (np.exp(r), r, np.exp(dl), dl, e1, le)]
         vals, js = np.empty(n), np.empty(n, dtype=np.int64)
-        _kernels.best_pairs(arrs[0], arrs[1], True, *arrs[2:], _kernels.weak_constants(ftype), m,
+        _kernels.best_pairs(arrs[0], arrs[1], weak, *arrs[2:], _kernels.weak_constants(ftype), m,
                             0, 0, 0.0, f, np.zeros(0), np.zeros(n + 1, dtype=np.int64),
                             np.zeros(0, dtype=np.int64), vals, js)
         out[ftype] = vals[:-1]
     np.testing.assert_allclose(out[np.float32], out[np.float64], atol=1e-5)
     ii, jj = np.triu_indices(n, 1)
-    exact = information_gain(f[ii] - f[jj], w, dl).reshape(-1)
+    exact = information_gain(f[ii] - f[jj], w, dl if weak else 0.0)
     assert out[np.float64].max() == pytest.approx(exact.max(), abs=1e-10)
