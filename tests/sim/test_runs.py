@@ -139,3 +139,17 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(tmp_path):
     assert doc["meta"]["interrupted"] is True
     assert 0 < doc["meta"]["finished_runs"] < doc["meta"]["planned_runs"] == 1200
     assert len(doc["runs"]) == doc["meta"]["finished_runs"]
+
+
+@pytest.mark.slow
+def test_information_gain_beats_volume_removal_on_a_small_driver_weak_run():
+    # 24 paired users, 10 questions, pool 150: over seeds 0-3 the paired gain in mean alignment
+    # was 0.058-0.125 (CI half-width ~0.06); 0.03 is the margin asserted at the fixed seed 0.
+    specs = simulate.plan("alignment", ["driver"], ["information", "volume"], ["weak"], 24, 10,
+                          seed=0, pool_size=150)
+    g = simulate.group(simulate.execute(specs, workers=0).runs)
+    diff, half, n = simulate.paired_difference(g[("driver", "information", "weak", "")],
+                                               g[("driver", "volume", "weak", "")],
+                                               simulate.METRICS["mean_alignment"])
+    assert n == 24
+    assert diff > 0.03, (diff, half)
