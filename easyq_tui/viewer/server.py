@@ -50,6 +50,36 @@ HOST_WARNING = (
 )
 
 
+def check_bindable(host: str) -> None:
+    """Fail fast on an address this machine cannot listen on.
+
+    viser retries port+1 a thousand times on any OSError and then waits forever, so an
+    address that is not this machine's would hang start().
+
+    Raises:
+        EasyqError: the host does not resolve or cannot be bound.
+    """
+    import socket
+
+    from easyq_tui.errors import EasyqError
+
+    try:
+        infos = socket.getaddrinfo(
+            host or None, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+        )
+    except OSError as exc:
+        raise EasyqError(f"cannot listen on {host!r}: {exc.strerror or exc}") from exc
+    error: OSError | None = None
+    for family, kind, proto, _, address in infos:
+        try:
+            with socket.socket(family, kind, proto) as sock:
+                sock.bind(address)
+            return
+        except OSError as exc:
+            error = exc
+    raise EasyqError(f"cannot listen on {host!r}: {getattr(error, 'strerror', None) or error}")
+
+
 def host_warning(host: str) -> str | None:
     """The warning to print before listening on a non-loopback address, else None.
 
@@ -160,12 +190,16 @@ class Viewer:
 
         Returns:
             The URL to open, with the port viser really bound.
+
+        Raises:
+            EasyqError: the host cannot be listened on (not an address of this machine).
         """
         import viser
 
         with self._lock:
             if self._server is not None:
                 return self.url
+            check_bindable(self.host)
             with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; we print the URL
                 server = viser.ViserServer(host=self.host, port=self._requested_port, verbose=False)
             self._server = server

@@ -137,3 +137,30 @@ def test_two_tabs_stay_in_sync_and_a_closed_tab_breaks_nothing(viewer, toy_model
             tab3.close()
     finally:
         tab2.close()
+
+
+def test_a_new_tab_gets_the_scene_camera(viewer, toy_scene):
+    want_pos, want_look = list(toy_scene.camera_position), list(toy_scene.camera_look_at)
+
+    def camera(initial):
+        return lambda m: (
+            any(
+                x["type"] == "SetCameraPositionMessage"
+                and x["initial"] is initial
+                and x["position"] == pytest.approx(want_pos)
+                for x in m
+            )
+            and any(
+                x["type"] == "SetCameraLookAtMessage"
+                and x["initial"] is initial
+                and x["look_at"] == pytest.approx(want_look)
+                for x in m
+            )
+        )
+
+    tab = FakeClient(viewer.port)
+    try:
+        tab.wait_for(camera(True))  # server.initial_camera
+        tab.wait_for(camera(False))  # set for this client on connect
+    finally:
+        tab.close()

@@ -206,3 +206,11 @@ def test_host_warning(host, warns):
     assert (text is not None) == warns
     if warns:
         assert "anyone" in text and "answer" in text
+
+
+def test_an_address_of_another_machine_fails_fast(toy_scene):
+    from easyq_tui.errors import EasyqError
+
+    # 192.0.2.1 is TEST-NET-1 (never assigned); viser alone would retry and then hang.
+    with pytest.raises(EasyqError, match="cannot listen on '192.0.2.1'"):
+        Viewer(toy_scene, host="192.0.2.1", port=0).start()
