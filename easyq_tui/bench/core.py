@@ -178,12 +178,23 @@ def run(quick: bool = False) -> dict[str, Any]:
     best_pair(f, w, 1.0)
 
     res: dict[str, Any] = {"pool": n, "pairs": n * (n - 1) // 2, "samples": m, "d": d}
-    res["best_pair_strict_ms"] = _median_ms(lambda: best_pair(f, w), reps)
-    res["best_pair_weak_ms"] = _median_ms(lambda: best_pair(f, w, 1.0), reps)
-    res["best_pair_weak_per_sample_delta_ms"] = _median_ms(
-        lambda: best_pair(f, w, per_sample_delta), reps)
-    res["best_pair_volume_strict_ms"] = _median_ms(lambda: best_pair(f, w, method="volume"), reps)
-    res["direct_eq4_ms"] = _median_ms(lambda: direct_eq4_best_pair(f, w), 1 if quick else 3)
+    # Interleaved rounds, so that load from other processes hits every variant alike.
+    variants = {
+        "best_pair_strict": lambda: best_pair(f, w),
+        "best_pair_weak": lambda: best_pair(f, w, 1.0),
+        "best_pair_weak_per_sample_delta": lambda: best_pair(f, w, per_sample_delta),
+        "best_pair_volume_strict": lambda: best_pair(f, w, method="volume"),
+        "direct_eq4": lambda: direct_eq4_best_pair(f, w),
+    }
+    times: dict[str, list[float]] = {k: [] for k in variants}
+    for rnd in range(reps):
+        for key, fn in variants.items():
+            if key == "direct_eq4" and rnd >= (2 if quick else 5):
+                continue
+            times[key].append(_median_ms(fn, 1))
+    for key, ts in times.items():
+        res[f"{key}_ms"] = float(np.median(ts))
+        res[f"{key}_min_ms"] = float(np.min(ts))
     same = best_pair(f, w)[:2] == direct_eq4_best_pair(f, w)[:2]
     res["direct_eq4_same_pair"] = bool(same)
     res["speedup_strict"] = res["direct_eq4_ms"] / res["best_pair_strict_ms"]
