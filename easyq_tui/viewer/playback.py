@@ -92,6 +92,7 @@ class Playback:
         """Start the daemon thread (idempotent)."""
         if self._thread is not None:
             return
+        self._stop.clear()  # a stopped clock can be started again
         self._thread = threading.Thread(target=self._run, name="easyq-viewer-playback", daemon=True)
         self._thread.start()
 

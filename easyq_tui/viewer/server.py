@@ -7,9 +7,13 @@ question costs a few hundred small messages, never a rebuild. A daemon thread
 (playback.py) plays both rollouts in sync; each frame assigns body-frame poses of the
 bodies that move, inside `server.atomic()`.
 
-Threads: the public methods may be called from any thread (they take one lock). The
-answer handler is called on viser's callback thread; the Textual app must hop into its
-loop (`App.call_from_thread`).
+Threads: the public methods may be called from any thread (they take one lock), also
+before start() (the state is applied when the server starts). The answer handler is
+called on viser's callback thread, outside the viewer's lock; the Textual app must hop
+into its loop (`App.call_from_thread`). Buttons answer once per shown question: a click
+disables them until the next show_pair or set_answer_handler. stop() is idempotent and
+joins the playback thread; viser's own threads are daemons, so an unstopped viewer does
+not keep the process alive.
 """
 
 from __future__ import annotations
@@ -473,8 +477,8 @@ class Viewer:
                     self._gui["title"].content = f"**{self._title}**"
                 self._gui["legend"].visible = self._mode == "pair"
                 duration = max((t.duration for t in self._tracks.values()), default=0.0)
-                self._gui["time"].max = max(round(duration, 2), 0.01)
                 self._gui["time"].value = 0.0
+                self._gui["time"].max = max(round(duration, 2), 0.01)
                 self._apply_buttons()
         if self._mode != "rest":
             duration = max(t.duration for t in self._tracks.values())

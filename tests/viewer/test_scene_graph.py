@@ -214,3 +214,19 @@ def test_an_address_of_another_machine_fails_fast(toy_scene):
     # 192.0.2.1 is TEST-NET-1 (never assigned); viser alone would retry and then hang.
     with pytest.raises(EasyqError, match="cannot listen on '192.0.2.1'"):
         Viewer(toy_scene, host="192.0.2.1", port=0).start()
+
+
+def test_a_stopped_viewer_starts_again_and_plays(toy_scene, toy_model):
+    v = Viewer(toy_scene, port=0)
+    v.show_pair(toy_rollout(toy_model, 1, 0), toy_rollout(toy_model, -1, 1), title="Q1", weak=True)
+    v.start()  # state set before start is applied
+    assert v.node("/cand_a/trace0").visible
+    v.stop()
+    v.start()
+    try:
+        assert v.playback.alive
+        t0 = v.playback.t
+        assert wait_until(lambda: v.playback.t != t0)
+        assert v.node("/cand_b/trace0").visible
+    finally:
+        v.stop()
