@@ -360,9 +360,14 @@ class PoseWriter:
     Args:
         scene: `server.scene`.
         handles: the body-frame handles, in the order of the pose rows passed to write().
+        tolerance: changes below this (metres, quaternion components) since the last sent
+            value are not sent: invisible (Fetch's torso sags 0.1 mm per frame) and they
+            cost a message each. Drift cannot accumulate: the comparison is with what
+            the client has.
     """
 
-    def __init__(self, scene: Any, handles: list[Any]) -> None:
+    def __init__(self, scene: Any, handles: list[Any], tolerance: float = 5e-5) -> None:
+        self._tol = float(tolerance)
         self._handles = handles
         self._names = [h.name for h in handles]
         self._pos = np.array([h.position for h in handles], dtype=np.float64).reshape(-1, 3)
@@ -397,8 +402,8 @@ class PoseWriter:
         for i, h in enumerate(self._handles):
             self._pos[i] = h._impl.position
             self._quat[i] = h._impl.wxyz
-        dp = np.abs(position - self._pos).max(axis=1) > 1e-9 if len(position) else []
-        dq = np.abs(wxyz - self._quat).max(axis=1) > 1e-9 if len(wxyz) else []
+        dp = np.abs(position - self._pos).max(axis=1) > self._tol if len(position) else []
+        dq = np.abs(wxyz - self._quat).max(axis=1) > self._tol if len(wxyz) else []
         pos_list, quat_list = position.tolist(), wxyz.tolist()
         sent = 0
         for i in np.flatnonzero(dp):

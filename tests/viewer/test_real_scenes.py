@@ -40,7 +40,8 @@ def test_scene_is_drawn_in_both_copies_and_its_rollouts_play(name):
         viewer.playback.seek(a.duration)
         viewer.render_frame(a.duration)  # the last frame, on this thread
         last = a.xpos[-1, b0]
-        np.testing.assert_allclose(viewer.node(f"/cand_a/{names[b0]}").position, last)
+        # Within the writer's tolerance (changes below 5e-5 are not sent).
+        np.testing.assert_allclose(viewer.node(f"/cand_a/{names[b0]}").position, last, atol=1e-4)
         assert not np.allclose(first, last)
         for k in range(len(scene.trace_bodies)):
             assert (
