@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 # ---- posterior ------------------------------------------------------------------------------
 
@@ -140,21 +141,41 @@ def weak_constants(dtype: type) -> tuple:
     return tuple(dtype(v) for v in (1.0, 2.0, *ATANH_FIT))
 
 
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+# The same for float32 loops: degree 4 reaches float32's own precision (error 5e-8).
+_F32 = tuple(np.float32(v) for v in (1.0000000079804126, 0.33333120092399815, 0.20013224643872352,
+                                      0.13976501504506658, 0.14082726834064924))
+
+
 def _atanh_series(u2, c):  # noqa: ANN001, ANN202
-    acc = c[9]
-    acc = acc * u2 + c[8]
-    acc = acc * u2 + c[7]
-    acc = acc * u2 + c[6]
-    acc = acc * u2 + c[5]
-    acc = acc * u2 + c[4]
-    acc = acc * u2 + c[3]
-    acc = acc * u2 + c[2]
-    return acc
+    """atanh(u) / u from u^2; compiled per float type by the overload below."""
+    raise NotImplementedError("only callable from compiled code")
+
+
+@overload(_atanh_series, inline="always", fastmath=True)
+def _atanh_series_impl(u2, c):  # noqa: ANN001, ANN202
+    if isinstance(u2, types.Float) and u2.bitwidth == 32:
+        def series32(u2, c):  # noqa: ANN001, ANN202
+            acc = _F32[4]
+            acc = acc * u2 + _F32[3]
+            acc = acc * u2 + _F32[2]
+            acc = acc * u2 + _F32[1]
+            return acc * u2 + _F32[0]
+        return series32
+
+    def series64(u2, c):  # noqa: ANN001, ANN202
+        acc = c[9]
+        acc = acc * u2 + c[8]
+        acc = acc * u2 + c[7]
+        acc = acc * u2 + c[6]
+        acc = acc * u2 + c[5]
+        acc = acc * u2 + c[4]
+        acc = acc * u2 + c[3]
+        return acc * u2 + c[2]
+    return series64
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _strict_sums(ai, aj, ari, arj, k0: int, k1: int, one):  # noqa: ANN001, ANN202
+def _strict_sums(ea, ar, i: int, j: int, k0: int, k1: int, one):  # noqa: ANN001, ANN202
     """sum_k p_k, sum_k (a log a + b log b)_k / s_k and prod_k s_k over samples k0..k1-1.
 
     The sums run in the arrays' type (float32 doubles the lanes); the product is float64 for
@@ -164,31 +185,31 @@ def _strict_sums(ai, aj, ari, arj, k0: int, k1: int, one):  # noqa: ANN001, ANN2
     tsum = one - one
     prod = 1.0
     for k in range(k0, k1):
-        s = ai[k] + aj[k]
+        s = ea[i, k] + ea[j, k]
         inv = one / s
-        psum += ai[k] * inv
-        tsum += (ari[k] + arj[k]) * inv
+        psum += ea[i, k] * inv
+        tsum += (ar[i, k] + ar[j, k]) * inv
         prod *= np.float64(s)
     return np.float64(psum), np.float64(tsum), prod
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int, one) -> float:  # noqa: ANN001
+def _pair_strict(ea, ar, i: int, j: int, chunk: int, objective: int, one) -> float:  # noqa: ANN001
     """Information gain (bits, objective 0) or volume removal (1) of one strict pair.
 
     With s = a + b and p = a / s, the human's entropy H(p) = log s - (a log a + b log b) / s
     (log a = R - c is known), so sum_w log s is the log of a product (Eq. 6's second term).
     """
-    m = ai.shape[0]
+    m = ea.shape[1]
     if chunk >= m:
-        psum, tsum, prod = _strict_sums(ai, aj, ari, arj, 0, m, one)
+        psum, tsum, prod = _strict_sums(ea, ar, i, j, 0, m, one)
         lsum = math.log(prod)
     else:
         psum = 0.0
         tsum = 0.0
         lsum = 0.0
         for k0 in range(0, m, chunk):
-            p_, t_, prod = _strict_sums(ai, aj, ari, arj, k0, min(k0 + chunk, m), one)
+            p_, t_, prod = _strict_sums(ea, ar, i, j, k0, min(k0 + chunk, m), one)
             psum += p_
             tsum += t_
             lsum += math.log(prod)
@@ -200,15 +221,15 @@ def _pair_strict(ai, aj, ari, arj, chunk: int, objective: int, one) -> float:  #
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_weak_volume(ai, aj, dd, c) -> float:
+def _pair_weak_volume(ea, i: int, j: int, dd, c) -> float:
     """Volume removal of one weak pair: 1 - sum_q (mean_w P_q)^2."""
-    m = ai.shape[0]
+    m = ea.shape[1]
     one = c[0]
     pa_sum = one - one
     pb_sum = one - one
     for k in range(m):
-        a = ai[k]
-        b = aj[k]
+        a = ea[i, k]
+        b = ea[j, k]
         sa = a + dd[k] * b
         sb = b + dd[k] * a
         q = one / (sa * sb)
@@ -221,7 +242,7 @@ def _pair_weak_volume(ai, aj, dd, c) -> float:
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, c) -> float:
+def _pair_weak(ea, rr, i: int, j: int, dd, dl, e1, le, c) -> float:
     """Information gain (bits) of one weak pair; arrays float32 or float64, c = weak_constants.
 
     With D = e^delta: P_A = a / (a + D b), P_B = b / (b + D a), P_E = (D^2 - 1) P_A P_B, and
@@ -229,15 +250,15 @@ def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, c) -> float:
     log s_A = max(log a, log D b) + log1p(min / max), the log1p from a short series, so the
     loop has no library calls and vectorises (float32 doubles the lanes).
     """
-    m = ai.shape[0]
+    m = ea.shape[1]
     one = c[0]
     two = c[1]
     pa_sum = one - one
     pb_sum = one - one
     h_sum = one - one
     for k in range(m):
-        a = ai[k]
-        b = aj[k]
+        a = ea[i, k]
+        b = ea[j, k]
         db = dd[k] * b
         da = dd[k] * a
         sa = a + db
@@ -256,10 +277,12 @@ def _pair_weak(ai, aj, ri, rj, dd, dl, e1, le, c) -> float:
         ua = (sa - ma) * sa * qa
         ub = (sb - mb) * sb * qb
         # log s = log max + 2 atanh(u) (= log(1 + min / max)), from a short series.
-        lsa = max(ri[k], rj[k] + dl[k]) + two * ua * _atanh_series(ua * ua, c)
-        lsb = max(rj[k], ri[k] + dl[k]) + two * ub * _atanh_series(ub * ub, c)
+        ri = rr[i, k]
+        rj = rr[j, k]
+        lsa = max(ri, rj + dl[k]) + two * ua * _atanh_series(ua * ua, c)
+        lsb = max(rj, ri + dl[k]) + two * ub * _atanh_series(ub * ub, c)
         pe = e1[k] * pa * pb
-        h_sum += (one - pb) * (lsa - ri[k]) + (one - pa) * (lsb - rj[k]) - pe * le[k]
+        h_sum += (one - pb) * (lsa - ri) + (one - pa) * (lsb - rj) - pe * le[k]
         pa_sum += pa
         pb_sum += pb
     pa_bar = np.float64(pa_sum) / m
@@ -305,20 +328,17 @@ def _best_in_row(i, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mo
     bj = -1
     p = ex_ptr[i]
     pend = ex_ptr[i + 1]
-    ai = a[i]
-    ri = r[i]
-    ari = ar[i]
     for j in range(i + 1, n):
         while p < pend and ex_idx[p] < j:
             p += 1
         if p < pend and ex_idx[p] == j:
             continue
         if weak and objective == 0:
-            v = _pair_weak(ai, a[j], ri, r[j], dd, dl, e1, le, c)
+            v = _pair_weak(a, r, i, j, dd, dl, e1, le, c)
         elif weak:
-            v = _pair_weak_volume(ai, a[j], dd, c)
+            v = _pair_weak_volume(a, i, j, dd, c)
         else:
-            v = _pair_strict(ai, a[j], ari, ar[j], chunk, objective, c[0])
+            v = _pair_strict(a, ar, i, j, chunk, objective, c[0])
         v -= _pair_cost(i, j, n, cost_mode, eps, feats, cost_vec)
         if v > best:
             best = v
