@@ -30,7 +30,10 @@ def run_suites(names: tuple[str, ...], quick: bool) -> dict[str, dict]:
                 raise
             results[name] = {"skipped": f"{module_name} is not built yet"}
             continue
-        results[name] = module.run(quick=quick)
+        try:
+            results[name] = module.run(quick=quick)
+        except Exception as exc:  # noqa: BLE001 - one broken suite must not hide the others
+            results[name] = {"error": f"{type(exc).__name__}: {exc}"}
     return results
 
 
@@ -44,15 +47,16 @@ def _lines(prefix: str, value: object) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run the chosen suites; print JSON or a readable table."""
+    """Run the chosen suites; print JSON or a readable table. Exit 1 if a suite raised."""
     import json
 
     names = SUITES if args.suite == "all" else (args.suite,)
     results = run_suites(names, args.quick)
+    failed = any("error" in res for res in results.values())
     if args.json:
         print(json.dumps(results))
-        return 0
-    for name, res in results.items():
-        print(f"{name}:")
-        print("\n".join(_lines("", res)))
-    return 0
+    else:
+        for name, res in results.items():
+            print(f"{name}:")
+            print("\n".join(_lines("", res)))
+    return 1 if failed else 0
