@@ -10,8 +10,9 @@ import pytest
 from easyq_tui import scenes
 
 # Fresh-sample sizes: large for the numpy scenes, as large as the time budget allows for the
-# MuJoCo ones (Fetch costs ~85 ms of CPU per rollout).
-FRESH_N = {"lds": 20000, "driver": 20000, "tosser": 1000, "fetch": 128}
+# MuJoCo ones. Tosser's "lands near a basket" is heavy-tailed (bootstrap SE of its std is 5% at
+# n = 1000, 2.6% at 4000); Fetch costs ~70 ms of CPU per rollout.
+FRESH_N = {"lds": 20000, "driver": 20000, "tosser": 4000, "fetch": 128}
 FRESH_SEED = 777  # not the divisors' seed, so the sample is fresh
 
 
