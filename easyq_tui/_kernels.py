@@ -203,6 +203,16 @@ def _pair_strict(ea, ar, i: int, j: int, chunk: int, objective: int, one) -> flo
     m = ea.shape[1]
     if chunk >= m:
         psum, tsum, prod = _strict_sums(ea, ar, i, j, 0, m, one)
+        pbar = psum / m
+        if objective == 1:
+            return 2.0 * pbar * (1.0 - pbar)
+        q = 1.0 - pbar
+        if pbar > 0.0 and q > 0.0:
+            # h(p) - log(prod) / m with two logs instead of three:
+            # -p log(p / q) - log(q^m prod) / m, and q^m is a few multiplications.
+            z = q**m * prod
+            if 1e-300 < z < 1e300:
+                return max((-pbar * math.log(pbar / q) - (math.log(z) - tsum) / m) / LN2, 0.0)
         lsum = math.log(prod)
     else:
         psum = 0.0
@@ -213,11 +223,10 @@ def _pair_strict(ea, ar, i: int, j: int, chunk: int, objective: int, one) -> flo
             psum += p_
             tsum += t_
             lsum += math.log(prod)
-    pbar = psum / m
-    if objective == 1:
-        return 2.0 * pbar * (1.0 - pbar)
-    ig = (_binary_entropy(pbar) - (lsum - tsum) / m) / LN2
-    return max(ig, 0.0)
+        pbar = psum / m
+        if objective == 1:
+            return 2.0 * pbar * (1.0 - pbar)
+    return max((_binary_entropy(pbar) - (lsum - tsum) / m) / LN2, 0.0)
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
