@@ -170,7 +170,6 @@ def run(quick: bool = False) -> dict[str, Any]:
     from easyq_tui.posterior import sample_posterior
 
     n, d, m, n_answers = 1000, 4, 100, 30
-    reps = 3 if quick else 7
     data = _data(n, d, m, n_answers)
     f, w = data["features"], data["samples"].w
     per_sample_delta = data["rng"].uniform(0.0, 2.0, m)
@@ -178,7 +177,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     best_pair(f, w, 1.0)
 
     res: dict[str, Any] = {"pool": n, "pairs": n * (n - 1) // 2, "samples": m, "d": d}
-    # Interleaved rounds, so that load from other processes hits every variant alike.
+    # Interleaved rounds, so that load from other processes hits every variant alike; the
+    # baseline (seconds per run) only in some rounds.
     variants = {
         "best_pair_strict": lambda: best_pair(f, w),
         "best_pair_weak": lambda: best_pair(f, w, 1.0),
@@ -186,15 +186,25 @@ def run(quick: bool = False) -> dict[str, Any]:
         "best_pair_volume_strict": lambda: best_pair(f, w, method="volume"),
         "direct_eq4": lambda: direct_eq4_best_pair(f, w),
     }
-    times: dict[str, list[float]] = {k: [] for k in variants}
-    for rnd in range(reps):
+    rounds, baseline_every = (5, 3) if quick else (21, 4)
+    wall: dict[str, list[float]] = {k: [] for k in variants}
+    cpu: dict[str, list[float]] = {k: [] for k in variants}
+    for rnd in range(rounds):
         for key, fn in variants.items():
-            if key == "direct_eq4" and rnd >= (2 if quick else 5):
+            if key == "direct_eq4" and rnd % baseline_every:
                 continue
-            times[key].append(_median_ms(fn, 1))
-    for key, ts in times.items():
-        res[f"{key}_ms"] = float(np.median(ts))
-        res[f"{key}_min_ms"] = float(np.min(ts))
+            t, c = time.perf_counter(), time.process_time()
+            fn()
+            wall[key].append((time.perf_counter() - t) * 1e3)
+            cpu[key].append((time.process_time() - c) * 1e3)
+    for key in variants:
+        res[f"{key}_ms"] = float(np.median(wall[key]))
+        res[f"{key}_min_ms"] = float(np.min(wall[key]))
+        res[f"{key}_cpu_ms"] = float(np.median(cpu[key]))
+    res["runs"] = {k: len(v) for k, v in wall.items()}
+    # CPU time counts both kernel threads, so this ratio is conservative (about half the wall
+    # ratio on an idle 2-core machine) but hardly affected by other processes' load.
+    res["speedup_strict_cpu"] = res["direct_eq4_cpu_ms"] / res["best_pair_strict_cpu_ms"]
     same = best_pair(f, w)[:2] == direct_eq4_best_pair(f, w)[:2]
     res["direct_eq4_same_pair"] = bool(same)
     res["speedup_strict"] = res["direct_eq4_ms"] / res["best_pair_strict_ms"]
