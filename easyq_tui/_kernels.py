@@ -18,9 +18,20 @@ from numba.extending import overload
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _softplus(z: float) -> float:
-    if z > 0.0:
-        return z + math.log1p(math.exp(-z))
-    return math.log1p(math.exp(z))
+    """log(1 + e^z) = max(z, 0) + log1p(t), t = e^-|z|; log1p(t) = 2 atanh(t / (2 + t)) from
+    the same degree-7 fit as `best_pair` (error < 2e-13): one libm call (exp) instead of two."""
+    t = math.exp(-abs(z))
+    u = t / (2.0 + t)
+    u2 = u * u
+    acc = 0.10037314258755717
+    acc = acc * u2 + 0.07030301828445268
+    acc = acc * u2 + 0.09156484955622839
+    acc = acc * u2 + 0.11107524529105464
+    acc = acc * u2 + 0.14285822237441928
+    acc = acc * u2 + 0.19999998345625736
+    acc = acc * u2 + 0.3333333334393489
+    acc = acc * u2 + 0.9999999999998355
+    return max(z, 0.0) + 2.0 * u * acc
 
 
 @njit(cache=True)
