@@ -32,9 +32,6 @@ from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, Stoppi
 if TYPE_CHECKING:
     from easyq_tui.tui.app import EasyqApp
 
-ANSWER_ACTIONS = frozenset({"answer", "undo", "finish"})
-"""Actions refused while the learner is busy."""
-
 STOP_REASON_THEOREM = "the best question was no longer worth its cost (Theorem 3)"
 STOP_REASON_PERSON = "you chose to finish"
 STOP_REASON_ALL_ASKED = "every question of this session was asked"
@@ -77,8 +74,9 @@ class QuestionScreen(Screen[None]):
         Binding("question_mark", "help", "Help", key_display="?"),
     ]
 
-    busy: reactive[bool] = reactive(True, bindings=True)
-    """True while the learner computes; answer keys are ignored then."""
+    busy: reactive[bool] = reactive(True)
+    """True while the learner computes; answer keys are ignored then. (Not a bindings
+    reactive: recomposing the footer twice per answer cost ~50 ms of the latency.)"""
 
     def __init__(self, session: Any) -> None:
         """Args:
@@ -107,6 +105,8 @@ class QuestionScreen(Screen[None]):
         yield Footer()
 
     def on_mount(self) -> None:
+        # Fixed heights: a new question then redraws without a layout pass.
+        self.query_one(FeatureTable).styles.height = len(self.names) + 1
         self.query_one("#belief").border_title = "What the robot thinks you want"
         self.query_one("#history").border_title = "Bits per question"
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
@@ -116,12 +116,9 @@ class QuestionScreen(Screen[None]):
     # ---- keys ---------------------------------------------------------------------------
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        """Hide About Equal on strict questions; grey out answers while computing."""
+        """Hide About Equal in a strict session."""
         if action == "answer" and parameters == ("equal",):
-            if self.question is not None and not self.question.weak:
-                return False
-        if action in ANSWER_ACTIONS and self.busy:
-            return None
+            return bool(self.session.config.weak)
         return True
 
     def action_answer(self, answer: str) -> None:
@@ -240,7 +237,7 @@ class QuestionScreen(Screen[None]):
         )
         panel.border_subtitle = "1 = A   2 = B" + ("   = About equal" if question.weak else "")
         self.query_one(FeatureTable).show(self.names, question.features_a, question.features_b)
-        self.query_one("#prediction", Static).update(prediction_text(question))
+        self.query_one("#prediction", Static).update(prediction_text(question), layout=False)
         self.query_one(BeliefPanel).show(self.names, message.belief)
         n = message.belief.n_answers
         self.query_one("#belief").border_subtitle = (
@@ -280,7 +277,7 @@ class QuestionScreen(Screen[None]):
 
     def watch_busy(self, busy: bool) -> None:
         # A tint, not a spinner: an animation would take the CPU from the learner's worker.
-        self.set_class(busy, "-busy")
+        self.query_one("#question-panel").set_class(busy, "-busy")
 
     def _set_busy(self, text: str) -> None:
         self.busy = True
@@ -299,4 +296,4 @@ class QuestionScreen(Screen[None]):
             "About Equal offered" if weak else "strict: A or B",
             METHOD_WORDS.get(method, method),
         ]
-        self.query_one("#status", Static).update("  ·  ".join(parts))
+        self.query_one("#status", Static).update("  ·  ".join(parts), layout=False)

@@ -72,6 +72,7 @@ class ReplayScreen(Screen[None]):
         yield Footer()
 
     def on_mount(self) -> None:
+        self.query_one(FeatureTable).styles.height = len(self.names) + 1
         self.query_one("#belief").border_title = "Belief after this answer"
         self.query_one("#history").border_title = "Bits per question"
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)

@@ -77,12 +77,13 @@ class BeliefPanel(Static):
         delta = None
         if delta_mean is not None:
             delta = (float(delta_mean), float(getattr(belief, "delta_std", 0.0) or 0.0))
-        self.update(
-            belief_table(
+        self.update(  # the panel's size is set by the layout, never by its content
+            layout=False,
+            content=belief_table(
                 names,
                 np.asarray(belief.mean),  # type: ignore[attr-defined]
                 np.asarray(belief.std),  # type: ignore[attr-defined]
                 delta=delta,
                 previous=previous,
-            )
+            ),
         )

@@ -52,7 +52,11 @@ def feature_table(
 
 
 class FeatureTable(Static):
-    """Options A and B side by side, one row per feature."""
+    """Options A and B side by side, one row per feature.
+
+    Its height is fixed by the screen (features + header), so a new question redraws it
+    without a layout pass; measuring auto-height Rich tables cost most of a redraw.
+    """
 
     def show(self, names: Sequence[str], features_a: np.ndarray, features_b: np.ndarray) -> None:
         """Display a question's two options.
@@ -62,4 +66,4 @@ class FeatureTable(Static):
             features_a: (d,) normalised features of A.
             features_b: (d,) normalised features of B.
         """
-        self.update(feature_table(names, features_a, features_b))
+        self.update(feature_table(names, features_a, features_b), layout=False)

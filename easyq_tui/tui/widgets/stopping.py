@@ -36,9 +36,9 @@ class StoppingPanel(Static):
     def show(self, info_gain: float, cost: float, stop_value: float, worth: bool) -> None:
         """Display the verdict for the question on screen (see `stopping_text`)."""
         self.set_class(not worth, "not-worth")
-        self.update(stopping_text(info_gain, cost, stop_value, worth))
+        self.update(stopping_text(info_gain, cost, stop_value, worth), layout=False)
 
     def clear(self, text: str = "") -> None:
         """Show a plain line (while computing, or when finished)."""
         self.remove_class("not-worth")
-        self.update(text)
+        self.update(text, layout=False)
