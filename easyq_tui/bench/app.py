@@ -60,11 +60,21 @@ async def _drive(app: Any, n: int, size: tuple[int, int]) -> list[float]:
     from easyq_tui.tui.screens.question import QuestionScreen
 
     latencies: list[float] = []
+    changed = asyncio.Event()
+    record = app.question_drawn
+
+    def drawn_hook(number: int) -> None:
+        record(number)
+        changed.set()
+
+    # An event, not polling: a polling loop would take the CPU (and the GIL) from the worker.
+    app.question_drawn = drawn_hook  # type: ignore[method-assign]
     async with app.run_test(size=size) as pilot:
 
         async def drawn(number: int) -> float:
             while not app.drawn or app.drawn[-1][0] < number:
-                await asyncio.sleep(0.001)
+                changed.clear()
+                await asyncio.wait_for(changed.wait(), timeout=120)
             return app.drawn[-1][1]
 
         await drawn(1)
