@@ -112,7 +112,7 @@ def test_answer_and_quit_in_a_real_terminal(terminal: Terminal, easyq_env, sessi
     terminal.wait_question(2)
     terminal.keys("x", "=")  # x is ignored, = answers About Equal
     terminal.wait_question(3)
-    terminal.keys("q")
+    terminal.keys("C-c")  # Ctrl-C quits and saves like q (q itself: test_pilot)
     terminal.wait_for(r"easyq exited 0")
     saved = terminal.wait_for(r"saved in (\S+\.json)").group(1)
     path = Path(saved)
