@@ -233,3 +233,17 @@ async def test_layout_survives_a_resize_down_to_80x24(new_session) -> None:
             assert name in table  # every feature row is still on screen
         assert "Question 1" in screen.query_one("#question-panel").border_title
         assert footer_keys(pilot)["A"]
+
+
+async def test_volume_and_random_sessions_ask_and_record(new_session) -> None:
+    for method in ("volume", "random"):
+        session = new_session(methods=(method,), query_type="strict")
+        app = make_app(session)
+        async with app.run_test(size=SIZE) as pilot:
+            await settle(pilot)
+            assert app.screen.question.method == method
+            assert ("volume removal" if method == "volume" else "random") in text_of(pilot, "#status")
+            await pilot.press("2")
+            await settle(pilot)
+            assert app.screen.question.number == 2
+        assert saved_answers(session) == ["B"]
