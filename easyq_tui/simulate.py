@@ -30,6 +30,11 @@ from easyq_tui import users as users_mod
 EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous")
 QUERY_TYPES = ("strict", "weak")
 CONTINUOUS_SCENES = ("lds", "driver", "tosser")
+# Optimiser budget per query of the continuous experiment. A Tosser rollout is a 1000-step MuJoCo
+# simulation (~8 ms) and its contact dynamics make finite differences rough: fewer iterations.
+CONTINUOUS_BUDGET = {"lds": dict(n_candidates=60, restarts=2, maxiter=15),
+                     "driver": dict(n_candidates=60, restarts=2, maxiter=15),
+                     "tosser": dict(n_candidates=40, restarts=1, maxiter=5)}
 FORMAT = "easyq-simulate/1"
 WINDOW = 0.02  # the paper's convergence window for epsilon tuning
 
@@ -184,7 +189,8 @@ def run_one(spec: RunSpec) -> dict:
         q_delta = samples.delta if delta == "learn" else delta
         if features is None:
             ua, ub, value = continuous_query(cached_scene(spec.scene), samples.w, q_delta,
-                                             spec.method, rng)
+                                             spec.method, rng,
+                                             **CONTINUOUS_BUDGET.get(spec.scene, {}))
             fa, fb = cached_scene(spec.scene).features(np.stack([ua, ub]))
             psi = fa - fb
             rec["pair"].append([[_r(v) for v in ua], [_r(v) for v in ub]])
@@ -279,7 +285,7 @@ def continuous_query(scene, samples_w: np.ndarray, delta, method: str, rng: np.r
     best_x, best_v = starts[0], -np.inf
     for x0 in starts:
         res = minimize(fun_jac, x0, jac=True, method="L-BFGS-B", bounds=bounds,
-                       options={"maxiter": maxiter})
+                       options={"maxiter": maxiter, "maxfun": 2 * maxiter})
         x = np.clip(res.x, np.tile(lo, 2), np.tile(hi, 2))
         v = float(objective(scene.features(x[:z][None]) - scene.features(x[z:][None]))[0])
         if v > best_v:
