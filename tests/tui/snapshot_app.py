@@ -7,7 +7,7 @@ sampler changes. `FixedSession` holds real `engine.Question` / `engine.Belief` /
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +80,8 @@ class FixedSession:
     records: list[QueryRecord] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        if self.current is not None and not self.current.weak:
+            self.config = replace(self.config, query_type="strict")
         answers = ("A", "equal", "B", "A", "B", "A", "equal", "B")
         self.records = [record(k + 1, b, answers[k % 8]) for k, b in enumerate(self.history)]
 

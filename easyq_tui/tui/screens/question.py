@@ -110,6 +110,7 @@ class QuestionScreen(Screen[None]):
         self.query_one("#belief").border_title = "What the robot thinks you want"
         self.query_one("#history").border_title = "Bits per question"
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
+        self._show_status()
         self._set_busy("Choosing the first question…")
         self.compute_question()
 
