@@ -56,16 +56,17 @@ def _data(n: int, d: int, m: int, n_answers: int, seed: int = 0) -> dict[str, An
 
 
 def direct_eq4_best_pair(features: np.ndarray, w: np.ndarray,
-                         chunk: int = 50_000) -> tuple[int, int, float]:
+                         chunk: int | None = None) -> tuple[int, int, float]:
     """The published approach: materialise every pair's psi, then Eq. 4 in numpy (strict).
 
-    The (pairs, M) probability arrays are processed `chunk` pairs at a time only so the machine
-    does not run out of memory; the arithmetic is the direct formula.
+    With chunk=None the (pairs, M) arrays are materialised whole (about 400 MB each for
+    499,500 pairs, several GB at peak); a chunk size processes that many pairs at a time.
     """
     n = len(features)
     ii, jj = np.triu_indices(n, k=1)
     psi = features[ii] - features[jj]
     m = len(w)
+    chunk = chunk or len(psi)
     best_k, best_v = -1, -np.inf
     for k0 in range(0, len(psi), chunk):
         x = psi[k0:k0 + chunk] @ w.T
@@ -215,8 +216,7 @@ def run(quick: bool = False) -> dict[str, Any]:
                                np.nan_to_num(mem_strict["rss_hwm_mb"]),
                                np.nan_to_num(mem_weak["rss_hwm_mb"]))
     res["peak_extra_detail_mb"] = {"strict": mem_strict, "weak": mem_weak}
-    res["direct_eq4_peak_mb_chunked"] = _peak_extra_mb(
-        lambda: direct_eq4_best_pair(f, w))["tracemalloc_mb"]
+    res["direct_eq4_peak_mb"] = _peak_extra_mb(lambda: direct_eq4_best_pair(f, w))["tracemalloc_mb"]
 
     psi, answers, weak, rng = data["psi"], data["answers"], data["weak"], data["rng"]
     sample_posterior(psi, answers, weak, rng)
