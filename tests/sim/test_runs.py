@@ -153,3 +153,25 @@ def test_information_gain_beats_volume_removal_on_a_small_driver_weak_run():
                                                simulate.METRICS["mean_alignment"])
     assert n == 24
     assert diff > 0.03, (diff, half)
+
+
+@pytest.mark.slow
+def test_stopping_and_continuous_experiments_run_small(tmp_path):
+    rc = cli_main(["simulate", "--experiment", "stopping", "--scene", "driver", "--query-type",
+                   "weak", "--users", "2", "--queries", "4", "--pool", str(POOL), "--workers", "0",
+                   "--out", str(tmp_path / "s")])
+    assert rc == 0
+    summary = json.loads((tmp_path / "s" / "summary.json").read_text())["analysis"]["stopping"]
+    assert {s["cost"] for s in summary} == {"interpretability", "constant"}
+    assert all(s["train_users"] == 2 and s["test_users"] == 2 for s in summary)
+    assert (tmp_path / "s" / "stopping.png").stat().st_size > 0
+
+    from easyq_tui import scenes
+
+    spec = simulate.RunSpec("continuous", "driver", "information", "weak", 0, 0, 2)
+    run = simulate.run_one(spec)
+    scene = scenes.load("driver")
+    for ua, ub in run["pair"]:
+        for u in (ua, ub):
+            assert np.all(np.array(u) >= scene.lower - 1e-6) and np.all(np.array(u) <= scene.upper + 1e-6)
+    assert len(run["alignment"]) == 2

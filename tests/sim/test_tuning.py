@@ -73,3 +73,13 @@ def test_plan_counts_match_the_paper_grid():
     assert len(specs) == 2400 and len({s.key for s in specs}) == 2400
     stop = simulate.plan("stopping", ["driver"], ["information"], ["weak"], 100, 30)
     assert len(stop) == 400 and max(s.user for s in stop) == 199
+
+
+def test_stopping_outcome_stops_at_the_first_negative_objective():
+    stop_values = np.array([[1.0, 0.8, 0.3, 0.9], [0.2, 0.9, 0.9, 0.9]])
+    info_gains = np.array([[1.0, 0.8, 0.3, 0.9], [0.2, 0.9, 0.9, 0.9]])
+    costs = np.zeros((2, 4))
+    res = simulate.stopping_outcome(stop_values, info_gains, costs, epsilon=0.5)
+    assert res["asked"].tolist() == [2, 0]  # user 2 stops before the first query
+    np.testing.assert_allclose(res["reward"][0], [0, 0.5, 0.8, 0.6, 1.0])
+    assert res["best"].tolist() == [4, 4]  # a non-monotone value: hindsight beats the rule
