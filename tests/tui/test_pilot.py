@@ -100,8 +100,6 @@ async def test_other_keys_and_keys_while_busy_are_ignored(new_session) -> None:
         assert isinstance(app.screen, QuestionScreen)
         # While a question is being computed, answer keys do nothing.
         app.screen.busy = True
-        await pilot.pause()
-        assert "-busy" in app.screen.query_one("#question-panel").classes  # tinted
         await pilot.press("1", "2", "u", "s")
         await settle(pilot)
         assert saved_answers(session) == [] and isinstance(app.screen, QuestionScreen)

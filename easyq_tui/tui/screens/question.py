@@ -276,12 +276,11 @@ class QuestionScreen(Screen[None]):
 
     # ---- helpers -----------------------------------------------------------------------
 
-    def watch_busy(self, busy: bool) -> None:
-        # A tint, not a spinner: an animation would take the CPU from the learner's worker.
-        self.query_one("#question-panel").set_class(busy, "-busy")
-
     def _set_busy(self, text: str) -> None:
+        # Words, not a spinner or a tint: an animation would take the CPU from the learner's
+        # worker, and restyling the panel twice per answer cost ~10 ms of the latency.
         self.busy = True
+        self.query_one("#question-panel").border_subtitle = text
         self.query_one(StoppingPanel).clear(text)
 
     def _show_status(self) -> None:
