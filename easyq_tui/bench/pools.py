@@ -3,8 +3,10 @@
 Build times are of `build_pool` (no cache), N = 1000 per scene (with `quick`, smaller pools for
 the MuJoCo scenes, scaled to 1000 and marked "extrapolated"). Reload is `load_pool` reading
 that same pool back from an intact cache file (checksum verified). The worker speed-up is the build time with workers=1 over workers=2 on the
-same pool, measured back to back in this run; the machine is shared, so read ratios, not
-absolute seconds, when it is busy.
+same pool, interleaved repeats in this run. On a busy machine the kernel's autogroup
+scheduler gives a process about one share however many threads it runs, so the ratio only
+shows the scaling when the machine is quiet; the CPU milliseconds per trajectory are the
+load-independent number.
 """
 
 from __future__ import annotations
@@ -24,6 +26,12 @@ SPEEDUP_SIZES = {"tosser": (300, 100), "fetch": (60, 20)}  # (full, quick)
 
 
 def _build_seconds(name: str, size: int, workers: int, repeats: int) -> tuple[float, Any]:
+    """Median wall seconds of `build_pool` (no cache), and the last pool built."""
+    return _build_times(name, size, workers, repeats)[0::2]
+
+
+def _build_times(name: str, size: int, workers: int, repeats: int) -> tuple[float, float, Any]:
+    """Median wall and CPU (all threads) seconds of `build_pool`, and the last pool built."""
     from easyq_tui import scenes
     from easyq_tui.pool import build_pool
 
@@ -31,12 +39,13 @@ def _build_seconds(name: str, size: int, workers: int, repeats: int) -> tuple[fl
     _ = scene.model, scene.feature_std, scene.definition_hash  # load once, outside the timing
     if name == "fetch":
         _ = scene.snapshot
-    times, pool = [], None
+    times, cpu, pool = [], [], None
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         pool = build_pool(scene, size, 0, workers=workers)
         times.append(time.perf_counter() - t)
-    return float(np.median(times)), pool
+        cpu.append(time.process_time() - c)
+    return float(np.median(times)), float(np.median(cpu)), pool
 
 
 def _reload_seconds(pool: Any, repeats: int = 5) -> float:
@@ -74,7 +83,7 @@ def run(quick: bool = False) -> dict:
         size = QUICK_SIZES[name] if quick else FULL
         cheap = scenes.load(name).cheap
         workers = 1 if cheap else 2
-        seconds, pool = _build_seconds(name, size, workers, repeats=5 if cheap else 1)
+        seconds, cpu, pool = _build_times(name, size, workers, repeats=5 if cheap else 1)
         per_1000 = seconds * FULL / size
         rec: dict[str, Any] = {
             "size": size,
@@ -85,6 +94,8 @@ def run(quick: bool = False) -> dict:
             "target_1000_s": TARGETS_S[name],
             "meets_target": per_1000 <= TARGETS_S[name],
             "ms_per_trajectory": round(1e3 * seconds / size, 3),
+            # CPU time of all threads: what a quiet machine would take with one worker.
+            "cpu_ms_per_trajectory": round(1e3 * cpu / size, 3),
             "feature_std": [round(float(s), 4) for s in pool.features.std(axis=0)],
             "psi_rank": psi_rank(pool.features, np.random.default_rng(0)),
             "d": pool.features.shape[1],
@@ -96,8 +107,11 @@ def run(quick: bool = False) -> dict:
     out["workers_speedup"] = {}
     for name, (full, small) in SPEEDUP_SIZES.items():
         size = small if quick else full
-        one, _ = _build_seconds(name, size, 1, 1)
-        two, _ = _build_seconds(name, size, 2, 1)
+        ones, twos = [], []
+        for _ in range(1 if quick else 3):  # interleaved, so a load spike hits both
+            ones.append(_build_seconds(name, size, 1, 1)[0])
+            twos.append(_build_seconds(name, size, 2, 1)[0])
+        one, two = float(np.median(ones)), float(np.median(twos))
         out["workers_speedup"][name] = {
             "size": size,
             "workers_1_s": round(one, 3),
