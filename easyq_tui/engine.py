@@ -13,6 +13,7 @@ only from the questions it chose (`SessionConfig.schedule` says which learner as
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
@@ -208,7 +209,8 @@ class LoopSession:
         path = Path(path)
         if path.exists():
             raise EasyqError(f"{path}: already exists (resume it with --session, or choose another path)")
-        pool = load_pool(config.scene, config.pool_size, config.seed, progress=progress)
+        pool = load_pool(config.scene, config.pool_size, config.seed, workers=os.cpu_count() or 1,
+                         progress=progress)
         rng = _session_rng(config.seed)
         prior = {m: _to_record(_prior(pool.features.shape[1], rng, config)) for m in config.methods}
         record = SessionRecord(
@@ -244,7 +246,8 @@ class LoopSession:
             raise SessionError(f"{path}: {exc}") from None
         if set(record.prior) != set(config.methods):
             raise SessionError(f"{path}: learners {sorted(record.prior)} do not match the config")
-        pool = load_pool(config.scene, config.pool_size, config.seed, progress=progress)
+        pool = load_pool(config.scene, config.pool_size, config.seed, workers=os.cpu_count() or 1,
+                         progress=progress)
         if pool.fingerprint != record.pool.get("fingerprint"):
             raise SessionError(f"{path}: made with a different pool (its trajectories are not this "
                                f"machine's {config.scene} pool of {config.pool_size}, seed {config.seed})")
