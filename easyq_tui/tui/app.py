@@ -32,7 +32,7 @@ class EasyqApp(App[int]):
         Binding("ctrl+c", "quit", "Quit", show=False, priority=True),
     ]
 
-    viewer_url: reactive[str | None] = reactive(None)
+    viewer_url: reactive[str | None] = reactive(None, repaint=False)
     """The 3D viewer's address once it runs."""
 
     def __init__(self, session: Any, *, viewer: Any = None, replay: bool = False) -> None:

@@ -74,9 +74,10 @@ class QuestionScreen(Screen[None]):
         Binding("question_mark", "help", "Help", key_display="?"),
     ]
 
-    busy: reactive[bool] = reactive(True)
-    """True while the learner computes; answer keys are ignored then. (Not a bindings
-    reactive: recomposing the footer twice per answer cost ~50 ms of the latency.)"""
+    busy: reactive[bool] = reactive(True, repaint=False)
+    """True while the learner computes; answer keys are ignored then. Neither a repaint nor a
+    bindings reactive: repainting the whole screen, or recomposing the footer, on each change
+    cost 50-60 ms of every answer's latency."""
 
     def __init__(self, session: Any) -> None:
         """Args:

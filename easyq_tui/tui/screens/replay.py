@@ -46,7 +46,7 @@ class ReplayScreen(Screen[None]):
         Binding("question_mark", "help", "Help", key_display="?"),
     ]
 
-    index: reactive[int] = reactive(0, init=False)
+    index: reactive[int] = reactive(0, init=False, repaint=False)
     """0-based index of the record on screen."""
 
     def __init__(self, session: Any) -> None:
