@@ -209,6 +209,8 @@ class LoopSession:
         path = Path(path)
         if path.exists():
             raise EasyqError(f"{path}: already exists (resume it with --session, or choose another path)")
+        if not path.parent.is_dir():
+            raise EasyqError(f"{path}: the folder {path.parent} does not exist")
         pool = load_pool(config.scene, config.pool_size, config.seed, workers=os.cpu_count() or 1,
                          progress=progress)
         rng = _session_rng(config.seed)

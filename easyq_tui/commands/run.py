@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delta", type=delta_value, metavar="D|learn",
                         help="About-Equal threshold (default 1), or 'learn' it from your answers")
     parser.add_argument("--cost", type=float, metavar="EPS", help="cost of a question in bits (default 0.1)")
+    parser.add_argument("--cost-kind", choices=("constant", "interpretability"),
+                        help="the cost c(Q): constant EPS (default), or EPS plus how hard the "
+                             "options are to tell apart (paper Eq. 9)")
     parser.add_argument("--pool", type=int, metavar="N", help="trajectories in the pool (default 1000)")
     parser.add_argument("--seed", type=int, metavar="K", help="seed of the pool and the session (default 0)")
     add_viewer_arguments(parser)
@@ -59,6 +62,7 @@ def chosen_config(args: argparse.Namespace) -> dict[str, object]:
         "query_type": args.query_type,
         "delta": args.delta,
         "cost": args.cost,
+        "cost_kind": args.cost_kind,
         "pool_size": args.pool,
         "seed": args.seed,
     }
@@ -66,7 +70,7 @@ def chosen_config(args: argparse.Namespace) -> dict[str, object]:
 
 
 FLAGS = {"scene": "--scene", "methods": "--method", "query_type": "--weak/--strict",
-         "delta": "--delta", "cost": "--cost", "pool_size": "--pool", "seed": "--seed"}
+         "delta": "--delta", "cost": "--cost", "cost_kind": "--cost-kind", "pool_size": "--pool", "seed": "--seed"}
 
 
 def check_conflicts(path: object, config: object, given: dict[str, object]) -> None:

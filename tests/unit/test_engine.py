@@ -146,3 +146,20 @@ def test_bad_config_is_one_line() -> None:
         SessionConfig(scene="lds", methods=("telepathy",))
     with pytest.raises(EasyqError, match="unknown scene"):
         SessionConfig(scene="moon")
+
+
+def test_new_session_in_a_missing_folder_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(EasyqError, match="does not exist"):
+        LoopSession.create(SessionConfig(**SMALL), tmp_path / "no" / "s.json")
+    assert not (tmp_path / "no").exists()
+
+
+def test_interpretability_cost_is_charged(tmp_path: Path) -> None:
+    run = LoopSession.create(SessionConfig(**SMALL, cost=0.05, cost_kind="interpretability"),
+                             tmp_path / "s.json")
+    q = run.next_question()
+    psi = np.abs(q.features_a - q.features_b)
+    top = np.argmax(psi)
+    expected = 0.05 - psi[top] + np.max(np.delete(psi, top))
+    assert q.cost == pytest.approx(expected)
+    assert q.stop_value >= q.info_gain - q.cost - 1e-9  # r* maximises IG - c over all pairs
