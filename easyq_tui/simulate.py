@@ -445,8 +445,9 @@ def _execute_local(specs: Sequence[RunSpec], workers: int, finish, failed: list[
                 if nxt is not None:
                     pending.add(ex.submit(run_one, nxt))
     except KeyboardInterrupt:
+        procs = list((getattr(ex, "_processes", None) or {}).values())
         ex.shutdown(wait=False, cancel_futures=True)
-        for p in list(getattr(ex, "_processes", {}).values()):
+        for p in procs:  # the runs in flight are lost; the finished ones are kept
             p.terminate()
         raise
     ex.shutdown(wait=True)

@@ -101,6 +101,9 @@ def main(args: argparse.Namespace) -> int:
             progress=_progress(bar, task, console),
             checkpoint=lambda runs: _checkpoint(runs, args.out))
     wall = time.perf_counter() - start
+    # the runs are in memory now: a second Ctrl-C must not lose them while they are written
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     meta = dict(experiment=args.experiment, scenes=scenes, methods=methods, query_types=qtypes,
                 users=args.users, queries=args.queries, seed=args.seed, pool=args.pool,
                 samples=args.samples, workers=None if args.scheduler else workers,
