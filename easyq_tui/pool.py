@@ -16,8 +16,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
-import tempfile
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -25,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from easyq_tui.atomic import write_atomic
 from easyq_tui.errors import PoolError
 from easyq_tui.scenes import Scene, load
 
@@ -149,7 +148,7 @@ def _checksum(controls: np.ndarray, features: np.ndarray) -> str:
 
 
 def _write(path: Path, pool: Pool, definition_hash: str) -> None:
-    """Write the cache file atomically (tmp file in the same folder + os.replace)."""
+    """Write the cache file atomically, so two processes never see half a pool."""
     meta = {
         "format": FORMAT,
         "scene": pool.scene,
@@ -161,16 +160,7 @@ def _write(path: Path, pool: Pool, definition_hash: str) -> None:
     }
     buf = io.BytesIO()
     np.savez(buf, controls=pool.controls, features=pool.features, meta=np.array(json.dumps(meta)))
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(buf.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, buf.getvalue())
 
 
 def _read(path: Path, scene: Scene, size: int, seed: int) -> Pool | None:
