@@ -634,8 +634,11 @@ def _pairs(experiment: str, keys: Sequence[tuple]) -> list[tuple[tuple, tuple]]:
                 cand += [(scene, "volume", qt, variant), (scene, "random", qt, variant)]
             if qt == "weak":
                 cand.append((scene, method, "strict", variant))
-        elif experiment == "about-equal" and variant == "use":
-            cand.append((scene, method, qt, "discard"))
+        elif experiment == "about-equal":
+            if variant == "use":
+                cand.append((scene, method, qt, "discard"))
+            if method == "information":
+                cand.append((scene, "volume", qt, variant))
         elif experiment == "unknown-delta":
             if variant == "known":
                 cand.append((scene, method, "weak", "learn"))
