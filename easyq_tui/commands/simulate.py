@@ -168,7 +168,7 @@ def _progress(bar, task, console):
         nonlocal last
         bar.update(task, completed=k)
         now = time.monotonic()
-        if not console.is_terminal and (now - last > 30 or k == n):
+        if not console.is_terminal and (now - last > 30 or k in (1, n)):
             last = now
             eta = (now - start) / k * (n - k)
             console.print(f"{k}/{n} runs, {now - start:.0f} s elapsed, ETA {eta:.0f} s")

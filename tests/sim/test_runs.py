@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -131,9 +130,12 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(tmp_path):
                              "--workers", "0", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "COLUMNS": "100"})
-    time.sleep(12)
+    first = ""
+    while "1/1200 runs" not in first:  # the plain progress line of the first finished run
+        first = proc.stderr.readline()
+        assert first or proc.poll() is None, "simulate ended before the first run"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     doc = json.loads((out / "results.json").read_text())
     assert doc["meta"]["interrupted"] is True
