@@ -702,6 +702,8 @@ def _stopping_summary(key: tuple, rs: Sequence[dict], n_train: int | None) -> di
                            np.array([r["info_gain"] for r in test]),
                            np.array([r["cost"] for r in test]), eps)
     gap = res["asked"] - res["best"]
+    # a check that is not implied by Theorem 3: where each test user's alignment actually settles
+    settled = np.array([converged_index([r["prior_alignment"], *r["alignment"]]) for r in test])
     regret = res["reward_best"] - res["reward_at_stop"]
     span = res["reward_best"] - np.minimum(res["reward"].min(axis=1), 0.0)
     return dict(scene=key[0], query_type=key[2], cost=key[3], epsilon=_r(eps),
@@ -711,6 +713,12 @@ def _stopping_summary(key: tuple, rs: Sequence[dict], n_train: int | None) -> di
                 best=[_r(v) for v in mean_ci(res["best"])],
                 asked_minus_best=[_r(v) for v in mean_ci(gap)],
                 abs_gap_mean=_r(np.abs(gap).mean()),
+                test_settled=[_r(v) for v in mean_ci(settled)],
+                asked_minus_settled=[_r(v) for v in mean_ci(res["asked"] - settled)],
+                alignment_at_stop=[_r(v) for v in mean_ci(np.array(
+                    [([r["prior_alignment"], *r["alignment"]])[k] for r, k in zip(test, res["asked"],
+                                                                              strict=True)]))],
+                alignment_final=[_r(v) for v in mean_ci(np.array([r["alignment"][-1] for r in test]))],
                 within_2=_r(np.mean(np.abs(gap) <= 2)),
                 regret=[_r(v) for v in mean_ci(regret)],
                 reward_at_stop=[_r(v) for v in mean_ci(res["reward_at_stop"])],
@@ -752,13 +760,17 @@ def report_markdown(meta: dict, analysis: dict) -> str:
     if analysis.get("stopping"):
         lines += ["", "Optimal stopping (epsilon tuned on the first users, tested on the others):", "",
                   "| scene | query | cost | epsilon | asked at stop | best in hindsight | stop − best "
-                  "| within ±2 | regret (reward) | regret / reward range |",
-                  "|---|---|---|---:|---|---|---|---:|---|---:|"]
+                  "| within ±2 | regret (reward) | regret / reward range | alignment settled at "
+                  "| alignment at stop | alignment after all |",
+                  "|---|---|---|---:|---|---|---|---:|---|---:|---|---|---|"]
         for s in analysis["stopping"]:
             lines.append(f"| {s['scene']} | {s['query_type']} | {s['cost']} | {s['epsilon']:.3f} | "
                          f"{s['asked'][0]:.1f} ± {s['asked'][1]:.1f} | {s['best'][0]:.1f} ± {s['best'][1]:.1f} "
                          f"| {_fmt(s['asked_minus_best'], 1)} | {s['within_2']:.0%} | "
-                         f"{s['regret'][0]:.3f} ± {s['regret'][1]:.3f} | {s['regret_fraction']:.1%} |")
+                         f"{s['regret'][0]:.3f} ± {s['regret'][1]:.3f} | {s['regret_fraction']:.1%} | "
+                         f"{s['test_settled'][0]:.1f} ± {s['test_settled'][1]:.1f} | "
+                         f"{s['alignment_at_stop'][0]:.3f} ± {s['alignment_at_stop'][1]:.3f} | "
+                         f"{s['alignment_final'][0]:.3f} ± {s['alignment_final'][1]:.3f} |")
     return "\n".join(lines) + "\n"
 
 
