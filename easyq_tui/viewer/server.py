@@ -225,8 +225,11 @@ class Viewer:
         with self._lock:
             server, self._server = self._server, None
         if server is not None:
-            with contextlib.redirect_stdout(io.StringIO()):
-                server.stop()
+            # viser's stop joins its event loop, which can wait on a half-closed client for a
+            # long time on a loaded machine; its threads are daemons, so never wait past a bound.
+            stopper = threading.Thread(target=_quiet_stop, args=(server,), daemon=True)
+            stopper.start()
+            stopper.join(STOP_TIMEOUT)
 
     @property
     def server(self) -> Any:
@@ -545,3 +548,12 @@ class Viewer:
     def render_frame(self, t: float) -> None:
         """Render time t now, on the calling thread (what the playback thread does)."""
         self._render(t)
+
+
+STOP_TIMEOUT = 5.0
+"""Seconds `Viewer.stop` waits for viser's server to shut down."""
+
+
+def _quiet_stop(server: Any) -> None:
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
