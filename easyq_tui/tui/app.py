@@ -143,7 +143,9 @@ class EasyqApp(App[int]):
             a, b = self.session.rollout(i), self.session.rollout(j)
             self.viewer.set_answer_handler(self._answer_from_viewer if answering else None)
             self.viewer.show_pair(a, b, title=title, weak=weak)
-            self.viewer.set_status(title)
+            keys = "1 = A, 2 = B, = about equal" if weak else "1 = A, 2 = B"
+            self.viewer.set_status(f"Answer with the buttons, or in the terminal ({keys})."
+                                   if answering else "Replay: read-only.")
         except Exception as exc:  # noqa: BLE001
             self.call_from_thread(self.notify, f"3D viewer: {exc}", severity="warning")
 
@@ -153,7 +155,7 @@ class EasyqApp(App[int]):
             self.viewer.set_answer_handler(None)
             title = f"The best trajectory under what you taught it (#{index})"
             self.viewer.show_single(self.session.rollout(index), title=title)
-            self.viewer.set_status(title)
+            self.viewer.set_status("The session is finished; its answers are saved.")
         except Exception as exc:  # noqa: BLE001
             self.call_from_thread(self.notify, f"3D viewer: {exc}", severity="warning")
 
