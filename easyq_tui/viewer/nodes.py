@@ -321,10 +321,12 @@ def build_copy(
     geoms = {
         v.geom: add_geom(scene, f"{prefix}/{names[v.body]}/{v.name}", v) for v in visuals.geoms
     }
+    # Labels go in world coordinates: viser 1.1 draws a label under an offset frame at the
+    # frame-less position (both copies' labels landed on one spot in headless chromium).
     label_handle = scene.add_label(
-        f"{prefix}/label",
+        f"{prefix}_label",
         label,
-        position=label_position,
+        position=np.asarray(offset, dtype=float) + np.asarray(label_position, dtype=float),
         font_screen_scale=2.0,
         anchor="bottom-center",
     )

@@ -54,8 +54,8 @@ def test_static_geometry_is_in_both_copies_at_the_side_offset(viewer, toy_scene)
     offset = np.array(toy_scene.side_offset)
     np.testing.assert_allclose(viewer.node("/cand_a").position, -offset / 2)
     np.testing.assert_allclose(viewer.node("/cand_b").position, offset / 2)
-    assert viewer.node("/cand_a/label").text == "A"
-    assert viewer.node("/cand_b/label").text == "B"
+    assert viewer.node("/cand_a_label").text == "A"
+    assert viewer.node("/cand_b_label").text == "B"
 
 
 def test_geom_colours_come_from_rgba_or_material(viewer):
