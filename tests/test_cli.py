@@ -35,3 +35,13 @@ def test_broken_pipe_is_quiet() -> None:
         shell=True, capture_output=True, text=True,
     )
     assert "Traceback" not in proc.stderr
+
+
+def test_simulate_in_process_leaves_ctrl_c_alone(tmp_path) -> None:
+    import signal
+
+    before = signal.getsignal(signal.SIGINT)
+    main(["simulate", "--scene", "lds", "--methods", "random", "--query-type", "strict",
+          "--users", "1", "--queries", "2", "--pool", "10", "--samples", "10", "--workers", "0",
+          "--out", str(tmp_path / "out")])
+    assert signal.getsignal(signal.SIGINT) is before

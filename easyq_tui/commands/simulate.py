@@ -65,6 +65,19 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
 
 def main(args: argparse.Namespace) -> int:
     """Run the experiment, write JSON, figures and the table; exit 130 after saving on Ctrl-C."""
+    import signal
+
+    # Restore the caller's handlers: a process that calls main() in-process (the tests) must
+    # not be left ignoring Ctrl-C, or every child it starts would inherit that.
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(args)
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
+def _main(args: argparse.Namespace) -> int:
     import os
     import signal
     import time
