@@ -60,6 +60,20 @@ def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, 
     )
 
 
+
+def question_layout() -> ComposeResult:
+    """The status line, the A/B table with the prediction, the belief and the history.
+
+    Shared by the question screen and the replay screen, which show the same things.
+    """
+    yield Static(id="status")
+    with Vertical(id="question-panel"):
+        yield FeatureTable(id="features")
+        yield Static(id="prediction")
+    with Horizontal(id="lower"):
+        yield BeliefPanel(id="belief")
+        yield InfoHistory(id="history")
+
 class QuestionScreen(Screen[None]):
     """Asks one question at a time and sends the answers to the `LoopSession`."""
 
@@ -95,13 +109,7 @@ class QuestionScreen(Screen[None]):
         return self.app  # type: ignore[return-value]
 
     def compose(self) -> ComposeResult:
-        yield Static(id="status")
-        with Vertical(id="question-panel"):
-            yield FeatureTable(id="features")
-            yield Static(id="prediction")
-        with Horizontal(id="lower"):
-            yield BeliefPanel(id="belief")
-            yield InfoHistory(id="history")
+        yield from question_layout()
         yield StoppingPanel(id="stopping")
         yield Footer()
 

@@ -7,12 +7,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.widgets import Footer, Static
 
-from easyq_tui.tui.screens.question import answer_history
+from easyq_tui.tui.screens.question import answer_history, question_layout
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory
 
@@ -62,13 +61,7 @@ class ReplayScreen(Screen[None]):
         return self.app  # type: ignore[return-value]
 
     def compose(self) -> ComposeResult:
-        yield Static(id="status")
-        with Vertical(id="question-panel"):
-            yield FeatureTable(id="features")
-            yield Static(id="prediction")
-        with Horizontal(id="lower"):
-            yield BeliefPanel(id="belief")
-            yield InfoHistory(id="history")
+        yield from question_layout()
         yield Footer()
 
     def on_mount(self) -> None:
