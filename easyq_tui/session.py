@@ -93,13 +93,16 @@ class SessionRecord:
     finished: dict[str, Any] | None = None
     created: str = field(default_factory=now)
     updated: str = field(default_factory=now)
+    _encoded: dict[int, tuple[QueryRecord, str]] = field(default_factory=dict, repr=False,
+                                                         compare=False)
+    """Each question's JSON text, kept while the record is unchanged (see `encode`)."""
 
     @property
     def scene(self) -> str:
         return str(self.config["scene"])
 
-    def to_json(self) -> dict[str, Any]:
-        """The JSON document, keys in a readable order."""
+    def to_json(self, queries: bool = True) -> dict[str, Any]:
+        """The JSON document, keys in a readable order (`queries=False` leaves them out)."""
         return {
             "schema": SCHEMA,
             "version": VERSION,
@@ -110,7 +113,7 @@ class SessionRecord:
             "pool": self.pool,
             "rng": self.rng,
             "prior": {name: asdict(p) for name, p in self.prior.items()},
-            "queries": [asdict(q) for q in self.queries],
+            "queries": [asdict(q) for q in self.queries] if queries else [],
             "meta": self.meta,
             "finished": self.finished,
         }
@@ -124,8 +127,32 @@ def save(record: SessionRecord, path: Path) -> None:
     record.updated = now()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(record.to_json(), indent=1, allow_nan=False)
-    write_atomic(path, text.encode("utf-8"))
+    write_atomic(path, encode(record).encode("utf-8"))
+
+
+_QUERIES = "\u0000queries\u0000"
+
+
+def encode(record: SessionRecord) -> str:
+    """The file's text: one line per question, each encoded once and then reused.
+
+    A save after every answer then costs the new question's encoding, not the whole session's
+    (a question carries M x d posterior samples).
+    """
+    lines = []
+    for k, q in enumerate(record.queries):
+        cached = record._encoded.get(k)
+        if cached is None or cached[0] is not q:
+            cached = (q, json.dumps(asdict(q), separators=(",", ":"), allow_nan=False))
+            record._encoded[k] = cached
+        lines.append(cached[1])
+    for k in [k for k in record._encoded if k >= len(record.queries)]:
+        del record._encoded[k]
+    doc = record.to_json(queries=False)
+    doc["queries"] = _QUERIES
+    head = json.dumps(doc, indent=1, allow_nan=False)
+    body = "[\n" + ",\n".join(lines) + "\n ]" if lines else "[]"
+    return head.replace(json.dumps(_QUERIES), body, 1)
 
 
 def load(path: Path) -> SessionRecord:

@@ -105,3 +105,21 @@ def test_truncated_file_is_refused(tmp_path: Path) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(SessionError, match="no such session file"):
         store.load(tmp_path / "nope.json")
+
+
+def test_incremental_encoding_matches_a_full_dump_after_every_change() -> None:
+    from dataclasses import replace
+
+    def full(record: SessionRecord) -> dict:
+        return json.loads(json.dumps(record.to_json()))
+
+    record = _record(3)
+    record.meta["note"] = "\u0000queries\u0000"  # the placeholder text itself, in user data
+    assert json.loads(store.encode(record)) == full(record)
+    record.queries[-1] = replace(record.queries[-1], extra={"easy": 5})
+    assert json.loads(store.encode(record))["queries"][-1]["extra"] == {"easy": 5}
+    record.queries.pop()
+    record.queries.pop()
+    assert json.loads(store.encode(record)) == full(record)
+    record.queries.clear()
+    assert json.loads(store.encode(record)) == full(record)
