@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from easyq_tui import users as users_mod
+from easyq_tui.atomic import write_atomic
 
 EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous")
 QUERY_TYPES = ("strict", "weak")
@@ -807,10 +808,7 @@ def write_outputs(runs: Sequence[dict], meta: dict, out_dir, json_path=None, *,
         jp = Path(json_path)
         jp.parent.mkdir(parents=True, exist_ok=True)
         if jp.suffix == ".gz":
-            tmp = jp.with_name(jp.name + ".tmp")
-            with gzip.open(tmp, "wt", compresslevel=9) as fh:
-                fh.write(text)
-            os.replace(tmp, jp)
+            write_atomic(jp, gzip.compress(text.encode("utf-8"), compresslevel=9))
             paths.append(jp)
         else:
             paths.append(_write(jp, text))
@@ -831,7 +829,5 @@ def write_outputs(runs: Sequence[dict], meta: dict, out_dir, json_path=None, *,
 
 
 def _write(path, text: str):
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    write_atomic(path, text.encode("utf-8"))
     return path

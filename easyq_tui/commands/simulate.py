@@ -148,14 +148,13 @@ def _build_pools(bar, scenes: set[str], size: int, seed: int, workers: int) -> N
 def _checkpoint(runs: list[dict], out: str) -> None:
     """Save the finished runs so far (out/partial.json), so a crash loses little."""
     import json
-    import os
     from pathlib import Path
+
+    from easyq_tui.atomic import write_atomic
 
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
-    tmp = path / "partial.json.tmp"
-    tmp.write_text(json.dumps({"runs": runs}, separators=(",", ":")))
-    os.replace(tmp, path / "partial.json")
+    write_atomic(path / "partial.json", json.dumps({"runs": runs}, separators=(",", ":")).encode())
 
 
 def _command(args: argparse.Namespace) -> str:
