@@ -156,6 +156,15 @@ class StudyApp(App[int]):
         return "" if self.viewer is None else str(self.viewer.url)
 
 
+def pair_layout() -> ComposeResult:
+    """A question's two options with the items below: the question and final screens."""
+    yield Static(id="status")
+    with Vertical(id="panel"):
+        yield FeatureTable(id="features")
+    yield Static(id="items")
+    yield Footer()
+
+
 class _StudyScreen(Screen[None]):
     """Shared: the session, a status line, and keys ignored right after a new prompt."""
 
@@ -285,11 +294,7 @@ class StudyQuestionScreen(_StudyScreen):
         self.total = session.config.limit
 
     def compose(self) -> ComposeResult:
-        yield Static(id="status")
-        with Vertical(id="panel"):
-            yield FeatureTable(id="features")
-        yield Static(id="items")
-        yield Footer()
+        yield from pair_layout()
 
     def on_mount(self) -> None:
         self.query_one("#panel").border_title = "Which trajectory do you prefer?"
@@ -462,11 +467,7 @@ class FinalScreen(_StudyScreen):
         self.shown_at = time.monotonic()
 
     def compose(self) -> ComposeResult:
-        yield Static(id="status")
-        with Vertical(id="panel"):
-            yield FeatureTable(id="features")
-        yield Static(id="items")
-        yield Footer()
+        yield from pair_layout()
 
     def on_mount(self) -> None:
         self.query_one("#panel").border_title = "One last question"
