@@ -16,6 +16,7 @@ and "continuous" (appendix).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import signal
@@ -38,6 +39,8 @@ CONTINUOUS_BUDGET = {"lds": dict(n_candidates=60, restarts=2, maxiter=15),
                      "tosser": dict(n_candidates=40, restarts=1, maxiter=5)}
 FORMAT = "easyq-simulate/1"
 WINDOW = 0.02  # the paper's convergence window for epsilon tuning
+# Set in every local worker process (and to be set on Dask workers): one process per core.
+SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
 @dataclass(frozen=True)
@@ -345,6 +348,13 @@ def _init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def worker_threads() -> int:
+    """The number of threads numba's parallel kernels use in this process."""
+    import numba
+
+    return int(numba.get_num_threads())
+
+
 @dataclass
 class Outcome:
     """What a batch of runs produced.
@@ -415,22 +425,42 @@ def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: 
     return Outcome(_ordered(specs, done), failed=failed)
 
 
-def _execute_local(specs: Sequence[RunSpec], workers: int, finish, failed: list[str]) -> None:
+@contextlib.contextmanager
+def local_pool(workers: int):
+    """A spawn-context process pool whose workers run one thread each and ignore Ctrl-C."""
     import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import ProcessPoolExecutor
 
-    # numba's own threads would oversubscribe the cores shared by worker processes
-    old = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"
+    # One thread per worker process: numba's and OpenBLAS's own threads would oversubscribe
+    # the cores the processes share (measured: each worker ran 2 OpenMP threads that spun at
+    # every barrier). The variables must stay set until the last process has been spawned, and
+    # ProcessPoolExecutor spawns them lazily, on submit.
+    saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
+    os.environ.update(SINGLE_THREAD_ENV)
     try:
         ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                  initializer=_init_worker)
+        try:
+            yield ex
+        except BaseException:
+            procs = list((getattr(ex, "_processes", None) or {}).values())
+            ex.shutdown(wait=False, cancel_futures=True)
+            for p in procs:  # the runs in flight are lost; the finished ones are kept
+                p.terminate()
+            raise
+        ex.shutdown(wait=True)
     finally:
-        if old is None:
-            os.environ.pop("NUMBA_NUM_THREADS", None)
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = old
-    try:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _execute_local(specs: Sequence[RunSpec], workers: int, finish, failed: list[str]) -> None:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    with local_pool(workers) as ex:
         # bounded in-flight work keeps Ctrl-C responsive and memory flat
         pending = set()
         it = iter(specs)
@@ -445,13 +475,6 @@ def _execute_local(specs: Sequence[RunSpec], workers: int, finish, failed: list[
                 nxt = next(it, None)
                 if nxt is not None:
                     pending.add(ex.submit(run_one, nxt))
-    except KeyboardInterrupt:
-        procs = list((getattr(ex, "_processes", None) or {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        for p in procs:  # the runs in flight are lost; the finished ones are kept
-            p.terminate()
-        raise
-    ex.shutdown(wait=True)
 
 
 def _collect(fut, finish, failed: list[str]) -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "measure the speed of the learning core, pools, viewer and app (medians, ratios, targets)"
-SUITES = ("core", "pools", "viewer", "app")
+HELP = "measure the speed of the learning core, pools, viewer, app and simulate scaling (medians, ratios, targets)"
+SUITES = ("core", "pools", "viewer", "app", "simulate")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
