@@ -348,6 +348,14 @@ def _init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def run_one_single_threaded(spec: RunSpec) -> dict:
+    """`run_one` with numba's kernels on the calling thread only (a Dask task: one per core)."""
+    import numba
+
+    numba.set_num_threads(1)  # per thread, so it holds however the worker was started
+    return run_one(spec)
+
+
 def worker_threads() -> int:
     """The number of threads numba's parallel kernels use in this process."""
     import numba
@@ -495,7 +503,7 @@ def _execute_dask(specs: Sequence[RunSpec], scheduler, finish, failed: list[str]
         raise EasyqError("--scheduler needs the 'distributed' package (pip install easyq[dask])") from exc
     client = Client(scheduler)
     try:
-        futures = client.map(run_one, list(specs), pure=False)
+        futures = client.map(run_one_single_threaded, list(specs), pure=False)
         try:
             for fut in as_completed(futures):
                 _collect(fut, finish, failed)

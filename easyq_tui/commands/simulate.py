@@ -81,6 +81,7 @@ def _main(args: argparse.Namespace) -> int:
     import os
     import signal
     import time
+    from pathlib import Path
 
     from rich.console import Console
     from rich.progress import (
@@ -125,6 +126,8 @@ def _main(args: argparse.Namespace) -> int:
                 interrupted=outcome.interrupted, failed=outcome.failed[:20],
                 command=_command(args))
     paths = simulate.write_outputs(outcome.runs, meta, args.out, args.json, figures=not outcome.interrupted)
+    # results.json now holds every finished run; the checkpoint would only be a stale copy
+    (Path(args.out) / "partial.json").unlink(missing_ok=True)
     console.print(f"{len(outcome.runs)}/{len(specs)} runs in {wall:.0f} s -> {paths[0]}")
     if outcome.failed:
         console.print(f"{len(outcome.failed)} runs failed; first: {outcome.failed[0]}")
