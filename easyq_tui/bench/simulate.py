@@ -10,6 +10,7 @@ after a warm-up batch, as on a long-lived cluster. Every batch must return the s
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
 
@@ -75,8 +76,8 @@ def run(quick: bool = False) -> dict:
         for k in (1, 2):
             clusters[k] = distributed.LocalCluster(
                 n_workers=k, threads_per_worker=1, processes=True, protocol="tcp",
-                host="127.0.0.1", dashboard_address=None,
-                env={"NUMBA_NUM_THREADS": "1"})
+                host="127.0.0.1", dashboard_address=":0", silence_logs=logging.ERROR,
+                env=dict(simulate.SINGLE_THREAD_ENV))
             _timed(warm, scheduler=clusters[k].scheduler_address)  # imports, numba, pool
         walls = {1: [], 2: []}
         for _ in range(cfg["repeats"]):
