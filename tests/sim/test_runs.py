@@ -52,7 +52,6 @@ def test_local_processes_match_in_process(in_process_runs):
     assert json.dumps(out.runs) == json.dumps(in_process_runs)
 
 
-@pytest.mark.slow
 def test_local_worker_processes_run_one_thread_each_and_the_parent_env_is_restored():
     before = {k: os.environ.get(k) for k in simulate.SINGLE_THREAD_ENV}
     with simulate.local_pool(2) as ex:
@@ -61,6 +60,7 @@ def test_local_worker_processes_run_one_thread_each_and_the_parent_env_is_restor
     assert {k: os.environ.get(k) for k in simulate.SINGLE_THREAD_ENV} == before
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_matches_local(in_process_runs):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
