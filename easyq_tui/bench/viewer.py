@@ -32,14 +32,13 @@ import numpy as np
 FRAME_TARGET_MS = 2.0
 SWITCH_TARGET_MS = 200.0
 
-
-
 # A browser counts as connected once it reports its camera: the first message any client sends.
 HELLO = dict(
     type="ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 0.0, 2.0), fov=1.0,
     near=0.01, far=100.0, image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0),
     up_direction=(0.0, 0.0, 1.0),
 )
+
 
 def _client_main(port: int, arrivals: Any, ready: Any) -> None:
     """A browser stand-in in its own process: sends the camera, decodes every frame.
@@ -56,11 +55,7 @@ def _client_main(port: int, arrivals: Any, ready: Any) -> None:
         async with websockets.connect(
             f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
         ) as ws:
-            await ws.send(
-                msgspec.msgpack.encode(
-                    HELLO
-                )
-            )
+            await ws.send(msgspec.msgpack.encode(HELLO))
             ready.set()
             dec = zstandard.ZstdDecompressor()
             n = 0
@@ -147,11 +142,7 @@ def _click_ms(viewer: Any, n: int) -> dict[str, float] | None:
     with connect(
         f"ws://127.0.0.1:{viewer.port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
     ) as ws:
-        ws.send(
-            msgspec.msgpack.encode(
-                HELLO
-            )
-        )
+        ws.send(msgspec.msgpack.encode(HELLO))
         time.sleep(0.3)
         for _ in range(n):
             got.clear()

@@ -60,7 +60,6 @@ def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, 
     )
 
 
-
 def question_layout() -> ComposeResult:
     """The status line, the A/B table with the prediction, the belief and the history.
 
@@ -73,6 +72,7 @@ def question_layout() -> ComposeResult:
     with Horizontal(id="lower"):
         yield BeliefPanel(id="belief")
         yield InfoHistory(id="history")
+
 
 class QuestionScreen(Screen[None]):
     """Asks one question at a time and sends the answers to the `LoopSession`."""
