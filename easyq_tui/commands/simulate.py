@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for results, figures, table")
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="also write the results JSON here (.json or .json.gz)")
+    parser.add_argument("--resume", default=None, metavar="FILE",
+                        help="the results.json, partial.json or .json.gz of an earlier run with "
+                             "the same settings: keep its runs, run only the missing ones")
 
 
 def _names(text: str, valid: tuple[str, ...], what: str) -> list[str]:
@@ -101,6 +104,13 @@ def _main(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     specs = simulate.plan(args.experiment, scenes, methods, qtypes, args.users, args.queries,
                           seed=args.seed, pool_size=args.pool, n_samples=args.samples)
+    reused, reused_meta = _load_resume(args.resume, args, specs) if args.resume else ({}, {})
+    todo = [s for s in specs if s.key not in reused]
+
+    def merged(runs: list[dict]) -> list[dict]:
+        by_key = {**reused, **{_run_key(r): r for r in runs}}
+        return [by_key[s.key] for s in specs if s.key in by_key]
+
     console = Console(stderr=True)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     start = time.perf_counter()
@@ -108,13 +118,16 @@ def _main(args: argparse.Namespace) -> int:
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=False) as bar:
         if args.experiment != "continuous":
-            _build_pools(bar, {s.scene for s in specs}, args.pool, args.seed, max(workers, 1))
-        task = bar.add_task(f"{args.experiment}: runs", total=len(specs))
+            _build_pools(bar, {s.scene for s in todo}, args.pool, args.seed, max(workers, 1))
+        if reused:
+            console.print(f"{len(reused)} of {len(specs)} runs kept from {args.resume}")
+        task = bar.add_task(f"{args.experiment}: runs", total=len(todo))
         outcome = simulate.execute(
-            specs, workers=workers, scheduler=args.scheduler,
+            todo, workers=workers, scheduler=args.scheduler,
             progress=_progress(bar, task, console),
-            checkpoint=lambda runs: _checkpoint(runs, args.out))
+            checkpoint=lambda runs: _checkpoint(merged(runs), args.out, _settings(args)))
     wall = time.perf_counter() - start
+    runs = merged(outcome.runs)
     # the runs are in memory now: a second Ctrl-C must not lose them while they are written
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -122,13 +135,18 @@ def _main(args: argparse.Namespace) -> int:
                 users=args.users, queries=args.queries, seed=args.seed, pool=args.pool,
                 samples=args.samples, workers=None if args.scheduler else workers,
                 scheduler=args.scheduler, wall_seconds=round(wall, 1),
-                planned_runs=len(specs), finished_runs=len(outcome.runs),
+                planned_runs=len(specs), finished_runs=len(runs),
                 interrupted=outcome.interrupted, failed=outcome.failed[:20],
                 command=_command(args))
-    paths = simulate.write_outputs(outcome.runs, meta, args.out, args.json, figures=not outcome.interrupted)
+    if reused:
+        # the command above (without --resume) makes the same runs in one go
+        meta["resumed"] = dict(file=str(args.resume), runs=len(reused),
+                               wall_seconds=reused_meta.get("wall_seconds"))
+    paths = simulate.write_outputs(runs, meta, args.out, args.json, figures=not outcome.interrupted)
     # results.json now holds every finished run; the checkpoint would only be a stale copy
     (Path(args.out) / "partial.json").unlink(missing_ok=True)
-    console.print(f"{len(outcome.runs)}/{len(specs)} runs in {wall:.0f} s -> {paths[0]}")
+    console.print(f"{len(runs)}/{len(specs)} runs ({len(outcome.runs)} new) in {wall:.0f} s "
+                  f"-> {paths[0]}")
     if outcome.failed:
         console.print(f"{len(outcome.failed)} runs failed; first: {outcome.failed[0]}")
     if outcome.interrupted:
@@ -148,16 +166,87 @@ def _build_pools(bar, scenes: set[str], size: int, seed: int, workers: int) -> N
         bar.update(task, completed=size)
 
 
-def _checkpoint(runs: list[dict], out: str) -> None:
-    """Save the finished runs so far (out/partial.json), so a crash loses little."""
+def _checkpoint(runs: list[dict], out: str, settings: dict) -> None:
+    """Save the finished runs so far (out/partial.json), so a crash loses little (`--resume` it)."""
     import json
     from pathlib import Path
 
     from easyq_tui.atomic import write_atomic
+    from easyq_tui.simulate import FORMAT
 
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
-    write_atomic(path / "partial.json", json.dumps({"runs": runs}, separators=(",", ":")).encode())
+    doc = {"format": FORMAT, "meta": settings, "runs": runs}
+    write_atomic(path / "partial.json", json.dumps(doc, separators=(",", ":")).encode())
+
+
+# The settings every kept run must share with the command that resumes it.
+RESUME_SETTINGS = ("experiment", "seed", "queries", "pool", "samples")
+# A run record's fields that must equal its RunSpec's (the rest are results).
+RUN_SETTINGS = ("experiment", "scene", "method", "query_type", "variant", "user", "queries",
+                "pool_size", "n_samples")
+
+
+def _settings(args: argparse.Namespace) -> dict:
+    return dict(experiment=args.experiment, seed=args.seed, queries=args.queries, pool=args.pool,
+                samples=args.samples)
+
+
+def _run_key(run: dict) -> tuple:
+    return (run["scene"], run["method"], run["query_type"], run["variant"], run["user"])
+
+
+def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict]:
+    """The runs of an earlier results file that this command would make, by key, and its meta.
+
+    Every run in the file must belong to this command's plan with the same settings, so that
+    writing the merged results can never drop a saved run.
+    """
+    import gzip
+    import json
+    import zlib
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from easyq_tui.errors import EasyqError
+    from easyq_tui.simulate import FORMAT
+
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise EasyqError(f"cannot read --resume {path}: {exc.strerror or exc}") from None
+    try:
+        if raw[:2] == b"\x1f\x8b":
+            raw = gzip.decompress(raw)
+        doc = json.loads(raw)
+    except (ValueError, EOFError, OSError, zlib.error):  # gzip.BadGzipFile is an OSError
+        raise EasyqError(f"--resume {path} is not JSON (or a damaged .gz)") from None
+    if not (isinstance(doc, dict) and doc.get("format") == FORMAT and isinstance(doc.get("runs"), list)
+            and isinstance(doc.get("meta"), dict)):
+        raise EasyqError(f"--resume {path} is not an easyq simulate results file ({FORMAT} with meta)")
+    meta, settings = doc["meta"], _settings(args)
+    for name in RESUME_SETTINGS:
+        if meta.get(name) != settings[name]:
+            flag = "--experiment" if name == "experiment" else f"--{name}"
+            raise EasyqError(f"--resume {path} was run with {flag} {meta.get(name)}, "
+                             f"this command has {flag} {settings[name]}")
+    planned = {s.key: asdict(s) for s in specs}
+    kept: dict[tuple, dict] = {}
+    for run in doc["runs"]:
+        try:
+            key = _run_key(run)
+            spec = planned.get(key)
+            same = spec is not None and all(run[f] == spec[f] for f in RUN_SETTINGS)
+        except (KeyError, TypeError):
+            raise EasyqError(f"--resume {path} holds a run without its settings") from None
+        name = " ".join(str(k) for k in key[:4] if k) + f" user {key[4]}"
+        if spec is None:
+            raise EasyqError(f"--resume {path} holds runs this command would not make (first: "
+                             f"{name}); widen --users, --scene, --methods or --query-type")
+        if not same:
+            raise EasyqError(f"--resume {path}: run {name} has other settings")
+        kept[key] = run
+    return kept, meta
 
 
 def _command(args: argparse.Namespace) -> str:

@@ -185,3 +185,70 @@ def test_stopping_and_continuous_experiments_run_small(tmp_path):
         for u in (ua, ub):
             assert np.all(np.array(u) >= scene.lower - 1e-6) and np.all(np.array(u) <= scene.upper + 1e-6)
     assert len(run["alignment"]) == 2
+
+
+def _simulate(out, users, *extra, queries="3"):
+    return cli_main(["simulate", "--scene", "lds", "--methods", "information,volume",
+                     "--query-type", "weak", "--users", str(users), "--queries", queries,
+                     "--pool", str(POOL), "--workers", "0", "--out", str(out), *extra])
+
+
+def test_resume_keeps_the_saved_runs_and_adds_exactly_the_missing_ones(tmp_path, capsys):
+    assert _simulate(tmp_path / "two", 2) == 0
+    saved = json.loads((tmp_path / "two" / "results.json").read_text())["runs"]
+    # resume into the same folder: the saved file is both the input and the output
+    assert _simulate(tmp_path / "two", 3, "--resume", str(tmp_path / "two" / "results.json")) == 0
+    assert "4 of 6 runs kept" in capsys.readouterr().err
+    doc = json.loads((tmp_path / "two" / "results.json").read_text())
+    assert doc["meta"]["resumed"]["runs"] == 4 and doc["meta"]["finished_runs"] == 6
+    assert "--resume" not in doc["meta"]["command"]
+    assert [r for r in doc["runs"] if r["user"] < 2] == saved
+    assert _simulate(tmp_path / "fresh", 3) == 0
+    fresh = json.loads((tmp_path / "fresh" / "results.json").read_text())["runs"]
+    assert doc["runs"] == fresh
+
+
+@pytest.fixture(scope="module")
+def saved_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("saved")
+    assert _simulate(out, 2) == 0
+    return out / "results.json"
+
+
+@pytest.mark.parametrize("users, extra, message", [
+    (2, ["--seed", "1"], "was run with --seed 0, this command has --seed 1"),
+    (2, ["--pool", "50"], "was run with --pool 40, this command has --pool 50"),
+    (1, [], "holds runs this command would not make (first: lds information weak user 1)"),
+])
+def test_resume_refuses_a_file_made_with_other_settings(saved_results, capsys, users, extra,
+                                                        message):
+    before = saved_results.read_bytes()
+    assert _simulate(saved_results.parent, users, "--resume", str(saved_results), *extra) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert saved_results.read_bytes() == before
+
+
+def test_resume_rejects_files_that_are_not_simulate_results(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"runs": []}')
+    damaged = tmp_path / "damaged.json.gz"
+    damaged.write_bytes(b"\x1f\x8b\x08 not really gzip")
+    for path, message in ((bad, "is not an easyq simulate results file"),
+                          (damaged, "is not JSON (or a damaged .gz)"),
+                          (tmp_path / "missing.json", "cannot read --resume")):
+        assert _simulate(tmp_path / "o", 1, "--resume", str(path)) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_crash_checkpoint_can_be_resumed(saved_results, tmp_path, capsys):
+    from easyq_tui.commands.simulate import _checkpoint
+
+    runs = json.loads(saved_results.read_text())["runs"][:3]
+    _checkpoint(runs, str(tmp_path), dict(experiment="alignment", seed=0, queries=3, pool=POOL,
+                                          samples=100))
+    assert _simulate(tmp_path / "o", 2, "--resume", str(tmp_path / "partial.json")) == 0
+    assert "3 of 4 runs kept" in capsys.readouterr().err
+    doc = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert doc["runs"] == json.loads(saved_results.read_text())["runs"]
