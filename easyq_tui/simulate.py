@@ -378,7 +378,13 @@ class Outcome:
     failed: list[str] = field(default_factory=list)
 
 
-def _ordered(specs: Sequence[RunSpec], done: dict[tuple, dict]) -> list[dict]:
+def run_key(run: dict) -> tuple:
+    """The `RunSpec.key` of a run record."""
+    return (run["scene"], run["method"], run["query_type"], run["variant"], run["user"])
+
+
+def in_plan_order(specs: Sequence[RunSpec], done: dict[tuple, dict]) -> list[dict]:
+    """The run records of `done` (by key) that `specs` plans, in the plan's order."""
     return [done[s.key] for s in specs if s.key in done]
 
 
@@ -412,13 +418,12 @@ def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: 
     order = sorted(specs, key=lambda s: (s.user, s.scene, s.method, s.query_type, s.variant))
 
     def finish(result: dict) -> None:
-        done[(result["scene"], result["method"], result["query_type"], result["variant"],
-              result["user"])] = result
+        done[run_key(result)] = result
         if progress:
             progress(len(done) + len(failed), total)
         if checkpoint and time.monotonic() - last[0] > checkpoint_seconds:
             last[0] = time.monotonic()
-            checkpoint(_ordered(specs, done))
+            checkpoint(in_plan_order(specs, done))
 
     try:
         if scheduler is not None:
@@ -429,8 +434,8 @@ def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: 
         else:
             _execute_local(order, workers or os.cpu_count() or 1, finish, failed)
     except KeyboardInterrupt:
-        return Outcome(_ordered(specs, done), interrupted=True, failed=failed)
-    return Outcome(_ordered(specs, done), failed=failed)
+        return Outcome(in_plan_order(specs, done), interrupted=True, failed=failed)
+    return Outcome(in_plan_order(specs, done), failed=failed)
 
 
 @contextlib.contextmanager

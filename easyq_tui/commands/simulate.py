@@ -108,8 +108,7 @@ def _main(args: argparse.Namespace) -> int:
     todo = [s for s in specs if s.key not in reused]
 
     def merged(runs: list[dict]) -> list[dict]:
-        by_key = {**reused, **{_run_key(r): r for r in runs}}
-        return [by_key[s.key] for s in specs if s.key in by_key]
+        return simulate.in_plan_order(specs, {**reused, **{simulate.run_key(r): r for r in runs}})
 
     console = Console(stderr=True)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
@@ -182,18 +181,13 @@ def _checkpoint(runs: list[dict], out: str, settings: dict) -> None:
 
 # The settings every kept run must share with the command that resumes it.
 RESUME_SETTINGS = ("experiment", "seed", "queries", "pool", "samples")
-# A run record's fields that must equal its RunSpec's (the rest are results).
-RUN_SETTINGS = ("experiment", "scene", "method", "query_type", "variant", "user", "queries",
-                "pool_size", "n_samples")
+# A run record's settings beyond its key, which must equal its RunSpec's (the rest are results).
+RUN_SETTINGS = ("experiment", "queries", "pool_size", "n_samples")
 
 
 def _settings(args: argparse.Namespace) -> dict:
     return dict(experiment=args.experiment, seed=args.seed, queries=args.queries, pool=args.pool,
                 samples=args.samples)
-
-
-def _run_key(run: dict) -> tuple:
-    return (run["scene"], run["method"], run["query_type"], run["variant"], run["user"])
 
 
 def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict]:
@@ -209,7 +203,7 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
     from pathlib import Path
 
     from easyq_tui.errors import EasyqError
-    from easyq_tui.simulate import FORMAT
+    from easyq_tui.simulate import FORMAT, run_key
 
     try:
         raw = Path(path).read_bytes()
@@ -234,7 +228,7 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
     kept: dict[tuple, dict] = {}
     for run in doc["runs"]:
         try:
-            key = _run_key(run)
+            key = run_key(run)
             spec = planned.get(key)
             same = spec is not None and all(run[f] == spec[f] for f in RUN_SETTINGS)
         except (KeyError, TypeError):
