@@ -229,6 +229,18 @@ def test_resume_refuses_a_file_made_with_other_settings(saved_results, capsys, u
     assert saved_results.read_bytes() == before
 
 
+def test_resume_refuses_a_run_whose_settings_disagree_with_its_file(saved_results, tmp_path,
+                                                                   capsys):
+    doc = json.loads(saved_results.read_text())
+    doc["runs"][1]["n_samples"] = 50
+    edited = tmp_path / "edited.json"
+    edited.write_text(json.dumps(doc))
+    assert _simulate(tmp_path / "o", 2, "--resume", str(edited)) == 2
+    err = capsys.readouterr().err
+    assert "run lds information weak user 1 has other settings" in err
+    assert len(err.strip().splitlines()) == 1
+
+
 def test_resume_rejects_files_that_are_not_simulate_results(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text('{"runs": []}')
