@@ -106,11 +106,24 @@ class FakeClient:
     def close(self) -> None:
         """Close the tab (a clean websocket close)."""
         self._call(self._ws.close())
-        self._loop.call_soon_threadsafe(self._loop.stop)
-        self._thread.join(5)
+        self._stop()
 
     def drop(self) -> None:
         """Vanish without a close handshake (a killed tab / lost network)."""
         self._ws.transport.abort() if hasattr(self._ws, "transport") else None
+        self._stop()
+
+    def _stop(self) -> None:
+        # Finish the reader and the websocket's keepalive before stopping the loop; a loop stopped
+        # under pending tasks makes asyncio print "Task was destroyed" at garbage collection.
+        self._call(self._cancel_tasks())
         self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(5)
+        if not self._thread.is_alive():
+            self._loop.close()
+
+    async def _cancel_tasks(self) -> None:
+        tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
