@@ -139,6 +139,33 @@ def _model_delta(spec: RunSpec, user: users_mod.SimulatedUser) -> float | str:
     return 1.0
 
 
+def run_series(spec: RunSpec) -> tuple[str, ...]:
+    """The names of the per-question lists in `spec`'s run record."""
+    names = ("alignment", "wrong", "about_equal", "answer", "info_gain", "value", "pair")
+    if spec.experiment == "stopping":
+        names += ("stop_value", "cost")
+    if spec.experiment == "unknown-delta" and spec.query_type == "weak" and spec.variant == "learn":
+        names += ("delta_mean",)
+    return names
+
+
+def run_problem(run: dict, spec: RunSpec) -> str | None:
+    """Why `run` is not a complete record of `spec`'s run (as `run_one` makes it), or None."""
+    number = (int, float)
+    if not isinstance(run.get("prior_alignment"), number):
+        return "no prior_alignment"
+    if not isinstance(run.get("true_delta"), number):
+        return "no true_delta"
+    for name in run_series(spec):
+        series = run.get(name)
+        if not (isinstance(series, list) and len(series) == spec.queries):
+            return f"{name} is not a list of {spec.queries}"
+        if name != "pair" and not all(isinstance(x, number) and not isinstance(x, bool)
+                                      for x in series):
+            return f"{name} holds a non-number"
+    return None
+
+
 def run_one(spec: RunSpec) -> dict:
     """Simulate one run and return its record (JSON-able).
 
@@ -182,12 +209,7 @@ def run_one(spec: RunSpec) -> dict:
     answers: list[int] = []
     weaks: list[bool] = []
     asked: list[tuple[int, int]] = []
-    rec: dict = {k: [] for k in ("alignment", "wrong", "about_equal", "answer", "info_gain",
-                                 "value", "pair")}
-    if cost is not None:
-        rec["stop_value"], rec["cost"] = [], []
-    if delta == "learn":
-        rec["delta_mean"] = []
+    rec: dict = {k: [] for k in run_series(spec)}
     prior_alignment = metrics.alignment(user.w, samples.w)
     for _ in range(spec.queries):
         q_delta = samples.delta if delta == "learn" else delta

@@ -199,11 +199,10 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
     import gzip
     import json
     import zlib
-    from dataclasses import asdict
     from pathlib import Path
 
     from easyq_tui.errors import EasyqError
-    from easyq_tui.simulate import FORMAT, run_key
+    from easyq_tui.simulate import FORMAT, RunSpec, run_key, run_problem
 
     try:
         raw = Path(path).read_bytes()
@@ -224,13 +223,13 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
             flag = "--experiment" if name == "experiment" else f"--{name}"
             raise EasyqError(f"--resume {path} was run with {flag} {meta.get(name)}, "
                              f"this command has {flag} {settings[name]}")
-    planned = {s.key: asdict(s) for s in specs}
+    planned = {s.key: s for s in specs}
     kept: dict[tuple, dict] = {}
     for run in doc["runs"]:
         try:
             key = run_key(run)
-            spec = planned.get(key)
-            same = spec is not None and all(run[f] == spec[f] for f in RUN_SETTINGS)
+            spec: RunSpec | None = planned.get(key)
+            same = spec is not None and all(run[f] == getattr(spec, f) for f in RUN_SETTINGS)
         except (KeyError, TypeError):
             raise EasyqError(f"--resume {path} holds a run without its settings") from None
         name = " ".join(str(k) for k in key[:4] if k) + f" user {key[4]}"
@@ -239,6 +238,9 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
                              f"{name}); widen --users, --scene, --methods or --query-type")
         if not same:
             raise EasyqError(f"--resume {path}: run {name} has other settings")
+        problem = run_problem(run, spec)
+        if problem:
+            raise EasyqError(f"--resume {path}: run {name} is incomplete ({problem})")
         kept[key] = run
     return kept, meta
 

@@ -241,6 +241,25 @@ def test_resume_refuses_a_run_whose_settings_disagree_with_its_file(saved_result
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("edit, problem", [
+    (lambda run: run.pop("alignment"), "alignment is not a list of 3"),
+    (lambda run: run["info_gain"].pop(), "info_gain is not a list of 3"),
+    (lambda run: run["wrong"].__setitem__(0, "x"), "wrong holds a non-number"),
+    (lambda run: run.pop("prior_alignment"), "no prior_alignment"),
+])
+def test_resume_refuses_an_incomplete_run_before_running_anything(saved_results, tmp_path, capsys,
+                                                                 edit, problem):
+    doc = json.loads(saved_results.read_text())
+    edit(doc["runs"][1])
+    edited = tmp_path / "edited.json"
+    edited.write_text(json.dumps(doc))
+    assert _simulate(tmp_path / "o", 3, "--resume", str(edited)) == 2
+    err = capsys.readouterr().err
+    assert f"run lds information weak user 1 is incomplete ({problem})" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
 def test_resume_rejects_files_that_are_not_simulate_results(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text('{"runs": []}')
