@@ -49,7 +49,13 @@ class Scene:
 
     Attributes:
         name: Registry name ("lds", "driver", "tosser", "fetch").
-        feature_names: Human readable names of the d features, in column order.
+        feature_names: Human readable names of the d features, in column order. Each says what
+            a *larger* value means ("off the target speed", "close to the other car"); the
+            learned weight's sign then says whether the person wants more or less of it.
+        feature_quantities: (d,) what each raw feature computes, in a short phrase
+            ("mean (v − 1)²", "number of flips").
+        feature_units: (d,) the unit of each raw feature, "" when it has none (an exp(−·)
+            closeness or a sine).
         lower: (z,) lower control bounds.
         upper: (z,) upper control bounds.
         trace_bodies: Bodies whose paths the viewer traces.
@@ -62,6 +68,8 @@ class Scene:
 
     name: ClassVar[str]
     feature_names: ClassVar[tuple[str, ...]]
+    feature_quantities: ClassVar[tuple[str, ...]]
+    feature_units: ClassVar[tuple[str, ...]]
     lower: ClassVar[np.ndarray]
     upper: ClassVar[np.ndarray]
     trace_bodies: ClassVar[tuple[str, ...]]
@@ -75,6 +83,11 @@ class Scene:
     def d(self) -> int:
         """Number of features."""
         return len(self.feature_names)
+
+    def feature_phrase(self, k: int) -> str:
+        """Feature k's raw quantity and unit, e.g. "mean (v − 1)², (m/s)²"."""
+        unit = self.feature_units[k]
+        return f"{self.feature_quantities[k]}, {unit}" if unit else self.feature_quantities[k]
 
     @property
     def z(self) -> int:
@@ -178,6 +191,10 @@ class Scene:
     def features(self, controls: np.ndarray) -> np.ndarray:
         """(n, z) controls -> (n, d) features divided by `feature_std`."""
         return self.raw_features(controls) / self.feature_std
+
+    def raw_from_normalised(self, features: np.ndarray) -> np.ndarray:
+        """(..., d) normalised features (a pool's) -> the raw ones, in `feature_units`."""
+        return np.asarray(features, dtype=np.float64) * self.feature_std
 
     # -- the viewer ---------------------------------------------------------------------------
 

@@ -72,12 +72,21 @@ class Driver(Scene):
     """Drive the ego car; the other car merges into the centre lane ahead of it."""
 
     name: ClassVar[str] = "driver"
+    # Names say what a larger value means (spec "Driver"): (v - 1)^2 grows as the speed leaves
+    # 1, and exp(-distance) grows as the cars get closer.
     feature_names: ClassVar[tuple[str, ...]] = (
-        "stays in lane",
-        "speed near 1",
-        "heading along road",
-        "distance to other car",
+        "in a lane centre",
+        "off the target speed",
+        "heading along the road",
+        "close to the other car",
     )
+    feature_quantities: ClassVar[tuple[str, ...]] = (
+        "mean exp(−30 d²), d = m to the nearest lane centre",
+        "mean (v − 1)², v in m/s",
+        "mean sin θ, 1 = straight along the road",
+        "mean exp(−7 Δx² − 3 Δy²), Δ = m to the other car",
+    )
+    feature_units: ClassVar[tuple[str, ...]] = ("", "(m/s)²", "", "")
     lower: ClassVar[np.ndarray] = -np.ones(2 * INTERVALS)
     upper: ClassVar[np.ndarray] = np.ones(2 * INTERVALS)
     trace_bodies: ClassVar[tuple[str, ...]] = ("ego",)

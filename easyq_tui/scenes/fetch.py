@@ -60,15 +60,22 @@ def gym_assets_dir() -> Path:
 
 
 class Fetch(Scene):
-    """Move the Fetch gripper: near the goal, near the table, far from the obstacle, speed."""
+    """Move the Fetch gripper: how close to the goal, the table top and the obstacle; how fast."""
 
     name: ClassVar[str] = "fetch"
     feature_names: ClassVar[tuple[str, ...]] = (
         "close to the goal",
         "close to the table top",
         "close to the obstacle",
-        "end-effector speed",
+        "gripper speed",
     )
+    feature_quantities: ClassVar[tuple[str, ...]] = (
+        "mean exp(−d), d = m from the gripper to the goal",
+        "mean exp(−h), h = m from the gripper to the table top",
+        "mean exp(−d), d = m from the gripper to the obstacle's centre",
+        "mean speed of the gripper",
+    )
+    feature_units: ClassVar[tuple[str, ...]] = ("", "", "", "m/s")
     lower: ClassVar[np.ndarray] = -np.ones(3 * INTERVALS)
     upper: ClassVar[np.ndarray] = np.ones(3 * INTERVALS)
     trace_bodies: ClassVar[tuple[str, ...]] = ("robot0:gripper_link",)

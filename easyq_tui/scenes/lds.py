@@ -54,14 +54,24 @@ class LDS(Scene):
     """Three beads pushed along three rails; features are speeds and distances to 1."""
 
     name: ClassVar[str] = "lds"
+    # The positions and speeds are in the system's own abstract units (no metres).
     feature_names: ClassVar[tuple[str, ...]] = (
         "bead 1 speed",
-        "bead 1 distance to 1",
+        "bead 1 off its marker",
         "bead 2 speed",
-        "bead 2 distance to 1",
+        "bead 2 off its marker",
         "bead 3 speed",
-        "bead 3 distance to 1",
+        "bead 3 off its marker",
     )
+    feature_quantities: ClassVar[tuple[str, ...]] = (
+        "mean |v₁| per step",
+        "mean |p₁ − 1|, the marker at 1",
+        "mean |v₂| per step",
+        "mean |p₂ − 1|, the marker at 1",
+        "mean |v₃| per step",
+        "mean |p₃ − 1|, the marker at 1",
+    )
+    feature_units: ClassVar[tuple[str, ...]] = ("",) * 6
     lower: ClassVar[np.ndarray] = np.tile(-INPUT_BOUND, INTERVALS)
     upper: ClassVar[np.ndarray] = np.tile(INPUT_BOUND, INTERVALS)
     trace_bodies: ClassVar[tuple[str, ...]] = ("bead1", "bead2", "bead3")

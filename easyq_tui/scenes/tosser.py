@@ -37,6 +37,13 @@ class Tosser(Scene):
         "number of flips",
         "lands near a basket",
     )
+    feature_quantities: ClassVar[tuple[str, ...]] = (
+        "farthest forward (−y) the object got",
+        "highest the object got",
+        "number of flips, total |Δ angle| / 2π",
+        "exp(−3 d), d = m from the landing to the nearest basket",
+    )
+    feature_units: ClassVar[tuple[str, ...]] = ("m", "m", "flips", "")
     lower: ClassVar[np.ndarray] = np.array([-0.2, -0.785, -0.1, -0.1, -1.5, -1, -1, -1, -1.0])
     upper: ClassVar[np.ndarray] = np.array([0.2, 0.785, 0.1, -0.07, 1.5, 1, 1, 1, 1.0])
     trace_bodies: ClassVar[tuple[str, ...]] = ("object",)
