@@ -92,31 +92,112 @@ def who_has_more(a: float, b: float, *, tol: float = 0.05) -> str:
     return "A" if a > b else "B"
 
 
-def weight_words(weight: float, std: float) -> str:
-    """How much a normalised posterior-mean weight says the person cares, in words."""
-    size = abs(weight)
-    if size < max(0.15, std):
-        return "hardly matters to you"
-    strength = "strongly" if size >= 0.5 else "somewhat"
-    direction = "more" if weight > 0 else "less"
-    return f"{direction} is better, {strength}"
+def raw_number(value: float) -> str:
+    """A raw feature value with two or three significant digits, never in e-notation.
+
+    Examples: 27.3, 1.05, 0.52, 0.031.
+    """
+    size = abs(value)
+    if size >= 100:
+        return f"{value:.0f}"
+    if size >= 10:
+        return f"{value:.1f}"
+    if size >= 0.095:
+        return f"{value:.2f}"
+    return f"{value:.3f}"
+
+
+def normalised_number(value: float) -> str:
+    """A signed normalised feature: two decimals, one from ±10 on (keeps columns narrow)."""
+    return f"{value:+.1f}" if abs(value) >= 9.995 else f"{value:+.2f}"
+
+
+def with_unit(value: float, unit: str) -> str:
+    """`raw_number(value)` followed by its unit, if it has one ("0.52 (m/s)²", "0.87")."""
+    return f"{raw_number(value)} {unit}" if unit else raw_number(value)
+
+
+CREDIBLE = 0.90
+"""Probability mass of the credible interval the finish screen judges a weight by."""
+NEAR_ZERO = 0.2
+"""|unit weight| below which a feature hardly matters (a fifth of a weight that is all on it)."""
+LEARNED_SPREAD = 0.5
+"""A weight counts as learned near 0 only once its spread is at most this fraction of the
+prior's (in many dimensions the prior alone is narrow; it must not pass for knowledge)."""
+
+MORE_IS_BETTER = "more is better"
+LESS_IS_BETTER = "less is better"
+HARDLY_MATTERS = "hardly matters to you"
+NOT_LEARNED = "not learned yet"
+
+
+def prior_spread(d: int) -> float:
+    """Std of one component of w/|w| under the prior: w uniform in the d-ball.
+
+    w/|w| is then uniform on the unit sphere, whose components have mean 0 and variance 1/d
+    (the d squared components sum to 1 and are exchangeable).
+    """
+    return 1.0 / np.sqrt(d)
+
+
+def unit_weights(w: np.ndarray) -> np.ndarray:
+    """(M, d) posterior samples of w -> (M, d) samples of w/|w| (the zero vector stays 0)."""
+    w = np.asarray(w, dtype=np.float64)
+    norms = np.linalg.norm(w, axis=1, keepdims=True)
+    return w / np.where(norms > 0, norms, 1.0)
+
+
+def weight_verdict(samples: np.ndarray, d: int) -> str:
+    """What the posterior says about one feature's weight, in words.
+
+    The rule, over the samples of one component of the unit weight w/|w|, with [lo, hi] their
+    central 90% credible interval (`CREDIBLE`):
+
+    - "hardly matters to you": the whole interval lies within ±0.2 (`NEAR_ZERO`) and the
+      spread is at most half the prior's (`LEARNED_SPREAD` × `prior_spread(d)`): the weight
+      is confidently near 0. Checked first, so a confidently tiny positive weight is
+      "hardly matters", not "more is better".
+    - "more is better": lo > 0, the sign is known to be positive.
+    - "less is better": hi < 0, the sign is known to be negative.
+    - "not learned yet": otherwise; the interval spans 0 and is too wide to call the weight
+      small. This is what the prior itself (no answers) gets in every scene.
+
+    Args:
+        samples: (M,) posterior samples of one component of w/|w|.
+        d: Number of features (sets the prior's spread).
+
+    Returns:
+        One of MORE_IS_BETTER, LESS_IS_BETTER, HARDLY_MATTERS, NOT_LEARNED.
+    """
+    samples = np.asarray(samples, dtype=np.float64)
+    tail = (1.0 - CREDIBLE) / 2
+    lo, hi = np.quantile(samples, [tail, 1.0 - tail])
+    if max(abs(lo), abs(hi)) <= NEAR_ZERO and samples.std() <= LEARNED_SPREAD * prior_spread(d):
+        return HARDLY_MATTERS
+    if lo > 0:
+        return MORE_IS_BETTER
+    if hi < 0:
+        return LESS_IS_BETTER
+    return NOT_LEARNED
 
 
 def weights_in_words(
-    names: Sequence[str], mean: np.ndarray, std: np.ndarray
+    names: Sequence[str], w: np.ndarray
 ) -> list[tuple[str, float, float, str]]:
-    """The features from most to least important, each with its weight and a phrase.
+    """The features from most to least important, each with its weight and a verdict.
 
     Args:
         names: (d,) human-readable feature names.
-        mean: (d,) normalised posterior mean of w.
-        std: (d,) posterior spread of each weight.
+        w: (M, d) posterior samples of the weights (any length; they are normalised).
 
     Returns:
-        (name, weight, spread, phrase) tuples, sorted by |weight|, largest first.
+        (name, mean, spread, verdict) tuples of w/|w|, sorted by |mean|, largest first;
+        the verdict is `weight_verdict`'s.
     """
+    unit = unit_weights(w)
+    d = unit.shape[1]
+    mean, std = unit.mean(axis=0), unit.std(axis=0)
     order = np.argsort(-np.abs(mean), kind="stable")
     return [
-        (names[k], float(mean[k]), float(std[k]), weight_words(float(mean[k]), float(std[k])))
-        for k in order
+        (names[k], float(mean[k]), float(std[k]), weight_verdict(unit[:, k], d)) for k in order
     ]

@@ -17,14 +17,11 @@ from easyq_tui.engine import Belief, Question, SessionConfig
 from easyq_tui.session import PosteriorRecord, QueryRecord
 from easyq_tui.tui.app import EasyqApp, make_app
 
-LDS_NAMES = (
-    "bead 1 speed",
-    "bead 1 distance to 1",
-    "bead 2 speed",
-    "bead 2 distance to 1",
-    "bead 3 speed",
-    "bead 3 distance to 1",
-)
+from easyq_tui.scenes.lds import LDS
+
+LDS_NAMES = LDS.feature_names
+LDS_STD = np.array([0.12, 1.9, 0.07, 0.6, 0.11, 4.3])
+"""Round divisors, so the raw values on screen stay put when the real ones are recomputed."""
 FEATURES_A = np.array([0.82, 1.40, -0.35, 0.95, 1.10, 0.20])
 FEATURES_B = np.array([1.35, 0.60, -0.30, 1.70, 0.15, 0.25])
 MEAN = np.array([-0.55, -0.62, 0.08, -0.41, 0.30, -0.05])
@@ -35,6 +32,21 @@ STD = np.array([0.21, 0.18, 0.33, 0.25, 0.29, 0.35])
 class FixedScene:
     name: str = "lds"
     feature_names: tuple[str, ...] = LDS_NAMES
+    feature_quantities: tuple[str, ...] = LDS.feature_quantities
+    feature_units: tuple[str, ...] = LDS.feature_units
+    feature_std: np.ndarray = field(default_factory=lambda: LDS_STD)
+
+    def raw_from_normalised(self, features: np.ndarray) -> np.ndarray:
+        return np.asarray(features) * self.feature_std
+
+
+def fixed_samples(n: int = 100) -> Any:
+    """(n, 6) posterior samples of w whose unit-weight mean and spread are near MEAN and STD."""
+    from easyq_tui.posterior import Samples
+
+    rng = np.random.default_rng(0)
+    return Samples(w=MEAN + STD * rng.standard_normal((n, 6)), delta=None, beta=None,
+                   acceptance=float("nan"))
 
 
 @dataclass
@@ -78,6 +90,7 @@ class FixedSession:
     pool: Any = field(default_factory=FixedPool)
     config: SessionConfig = field(default_factory=lambda: SessionConfig(scene="lds", pool_size=40))
     records: list[QueryRecord] = field(default_factory=list)
+    samples: dict[str, Any] = field(default_factory=lambda: {"information": fixed_samples()})
 
     def __post_init__(self) -> None:
         if self.current is not None and not self.current.weak:

@@ -5,14 +5,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from easyq_tui.posterior import uniform_ball
 from easyq_tui.tui.text import (
+    HARDLY_MATTERS,
+    LESS_IS_BETTER,
+    MORE_IS_BETTER,
+    NOT_LEARNED,
     diverging_bar,
     left_bar,
     percent,
+    prior_spread,
+    raw_number,
     right_bar,
-    weight_words,
+    weight_verdict,
     weights_in_words,
     who_has_more,
+    with_unit,
 )
 
 
@@ -41,13 +49,64 @@ def test_percent_and_who_has_more() -> None:
     assert who_has_more(0.50, 0.52) == "="
 
 
+def around(mean: list[float], spread: list[float], n: int = 100, seed: int = 0) -> np.ndarray:
+    """(n, d) fixed posterior samples of unit weights near `mean` with per-feature `spread`."""
+    rng = np.random.default_rng(seed)
+    w = np.asarray(mean) + np.asarray(spread) * rng.standard_normal((n, len(mean)))
+    return w / np.linalg.norm(w, axis=1, keepdims=True)
+
+
+def test_the_prior_is_not_learned_in_any_dimension() -> None:
+    """No answers: the prior itself must never read as "hardly matters" (the old screen did)."""
+    for d in (2, 4, 6, 20, 200):
+        w = uniform_ball(2000, d, np.random.default_rng(d))
+        unit = w / np.linalg.norm(w, axis=1, keepdims=True)
+        assert abs(unit[:, 0].std() - prior_spread(d)) < 0.05 * prior_spread(d)
+        assert {weight_verdict(unit[:, k], d) for k in range(min(d, 6))} == {NOT_LEARNED}
+
+
+def test_each_verdict_from_fixed_posterior_samples() -> None:
+    # off the target speed: clearly negative; close to the other car: clearly negative;
+    # lane: confidently near 0; heading: a small mean whose sign the samples cannot tell.
+    samples = around([0.0, -0.7, 0.05, -0.7], [0.03, 0.08, 0.3, 0.08])
+    verdicts = [weight_verdict(samples[:, k], 4) for k in range(4)]
+    assert verdicts == [HARDLY_MATTERS, LESS_IS_BETTER, NOT_LEARNED, LESS_IS_BETTER]
+    assert weight_verdict(-samples[:, 1], 4) == MORE_IS_BETTER
+
+
+def test_a_small_weight_with_a_wide_spread_is_not_learned_yet() -> None:
+    """The issue's "+0.02 ± 0.47 hardly matters" after 3 answers: now "not learned yet"."""
+    rng = np.random.default_rng(3)
+    samples = np.clip(0.02 + 0.47 * rng.standard_normal(100), -1, 1)
+    assert weight_verdict(samples, 4) == NOT_LEARNED
+    # and "-0.31 ± 0.31" beside a learned weight: its interval spans 0, so not learned yet.
+    samples = np.clip(-0.31 + 0.31 * rng.standard_normal(100), -1, 1)
+    assert weight_verdict(samples, 4) == NOT_LEARNED
+
+
+def test_near_zero_needs_a_narrow_interval_and_a_spread_below_the_prior() -> None:
+    narrow = np.linspace(-0.15, 0.15, 101)  # inside +-0.2, std 0.087
+    assert weight_verdict(narrow, 4) == HARDLY_MATTERS
+    assert weight_verdict(narrow * 2, 4) == NOT_LEARNED  # reaches +-0.3: not confidently near 0
+    # A confidently tiny positive weight hardly matters; it is not "more is better".
+    assert weight_verdict(np.linspace(0.05, 0.15, 101), 4) == HARDLY_MATTERS
+    assert weight_verdict(np.linspace(0.25, 0.5, 101), 4) == MORE_IS_BETTER
+    # In many dimensions a spread of 0.087 is more than half the prior's: not learned.
+    assert weight_verdict(narrow, 200) == NOT_LEARNED
+
+
 def test_weights_in_words_orders_by_importance() -> None:
     names = ("speed", "lane", "heading")
-    mean = np.array([0.1, -0.8, 0.4])
-    std = np.array([0.05, 0.1, 0.1])
-    words = weights_in_words(names, mean, std)
-    assert [w[0] for w in words] == ["lane", "heading", "speed"]
-    assert words[0][3] == "less is better, strongly"
-    assert words[1][3] == "more is better, somewhat"
-    assert words[2][3] == "hardly matters to you"
-    assert weight_words(0.3, 0.5) == "hardly matters to you"  # spread larger than the weight
+    w = 3.0 * around([0.1, -0.8, 0.4], [0.02, 0.05, 0.05])  # any length: normalised first
+    words = weights_in_words(names, w)
+    assert [x[0] for x in words] == ["lane", "heading", "speed"]
+    assert [x[3] for x in words] == [LESS_IS_BETTER, MORE_IS_BETTER, HARDLY_MATTERS]
+    unit = w / np.linalg.norm(w, axis=1, keepdims=True)
+    assert words[0][1] == pytest.approx(unit[:, 1].mean())
+    assert words[0][2] == pytest.approx(unit[:, 1].std())
+
+
+def test_raw_numbers_and_units() -> None:
+    assert [raw_number(v) for v in (273.4, 27.34, 1.054, 0.524, 0.0312, -0.98, 0.0)] == [
+        "273", "27.3", "1.05", "0.52", "0.031", "-0.98", "0.000"]
+    assert with_unit(0.524, "(m/s)²") == "0.52 (m/s)²" and with_unit(0.87, "") == "0.87"

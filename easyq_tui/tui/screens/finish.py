@@ -16,30 +16,42 @@ from textual.screen import Screen
 from textual.widgets import Footer, Static
 
 from easyq_tui.tui.messages import BestFound, LearnerFailed
-from easyq_tui.tui.text import COLOR_W_NEG, COLOR_W_POS, signed_bar, weights_in_words
+from easyq_tui.tui.text import (
+    COLOR_W_NEG,
+    COLOR_W_POS,
+    CREDIBLE,
+    LESS_IS_BETTER,
+    MORE_IS_BETTER,
+    signed_bar,
+    weights_in_words,
+    with_unit,
+)
 
 if TYPE_CHECKING:
     from easyq_tui.tui.app import EasyqApp
 
 
-def learned_table(names: Sequence[str], mean: np.ndarray, std: np.ndarray) -> Table:
-    """The learned weights from most to least important, each with a phrase.
+VERDICT_NOTE = f"more/less is better: {CREDIBLE:.0%} sure of the sign"
+"""The finish table's footnote: the rule behind its words (`text.weight_verdict`)."""
+
+
+def learned_table(names: Sequence[str], w: np.ndarray) -> Table:
+    """The learned weights from most to least important, each with a verdict.
 
     Args:
         names: (d,) feature names.
-        mean: (d,) normalised posterior mean of w.
-        std: (d,) posterior spread.
+        w: (M, d) posterior samples of w (`text.weight_verdict` judges each column).
 
     Returns:
-        A Rich table: feature, bar, weight ± spread, what it means.
+        A Rich table: feature, bar, mean ± spread of w/|w|, what it means.
     """
     table = Table(box=None, expand=True, padding=(0, 1), show_edge=False)
     table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
     table.add_column("less │ more", no_wrap=True, width=13)
     table.add_column("weight", justify="right", no_wrap=True)
     table.add_column("what it means", no_wrap=True, overflow="ellipsis")
-    for name, weight, spread, phrase in weights_in_words(names, mean, std):
-        style = "dim" if phrase.startswith("hardly") else (COLOR_W_POS if weight > 0 else COLOR_W_NEG)
+    for name, weight, spread, phrase in weights_in_words(names, w):
+        style = {MORE_IS_BETTER: COLOR_W_POS, LESS_IS_BETTER: COLOR_W_NEG}.get(phrase, "dim")
         table.add_row(
             name,
             signed_bar(weight, 1.0, 6),
@@ -62,10 +74,24 @@ def summary_text(n_questions: int, reason: str | None, delta: tuple[float, float
     return "\n".join(lines)
 
 
-def best_text(names: Sequence[str], index: int, features: np.ndarray) -> str:
-    """The pool trajectory best under the learned reward, with its features."""
-    values = ", ".join(f"{n} {v:+.2f}" for n, v in zip(names, features, strict=True))
+def best_text(names: Sequence[str], index: int, raw: np.ndarray, units: Sequence[str]) -> str:
+    """The pool trajectory best under the learned reward, with its features as measured.
+
+    Args:
+        names: (d,) feature names.
+        index: The trajectory's index in the pool.
+        raw: (d,) its raw features.
+        units: (d,) their units ("" for none).
+    """
+    values = ", ".join(
+        f"{n} {with_unit(float(v), u)}" for n, v, u in zip(names, raw, units, strict=True)
+    )
     return f"The pool's best trajectory under what you taught it: [b]#{index}[/b]\n{values}"
+
+
+def posterior_w(session: Any) -> np.ndarray:
+    """(M, d) the posterior samples of w of the session's first learner (what `belief` shows)."""
+    return np.asarray(session.samples[session.config.methods[0]].w, dtype=np.float64)
 
 
 class FinishScreen(Screen[None]):
@@ -107,9 +133,11 @@ class FinishScreen(Screen[None]):
         self.query_one("#finish-summary", Static).update(
             summary_text(len(session.records), session.stop_reason, delta)
         )
-        self.query_one("#learned").border_title = "What the robot learned you want"
+        learned = self.query_one("#learned")
+        learned.border_title = "What the robot learned you want"
+        learned.border_subtitle = VERDICT_NOTE
         self.query_one("#learned-table", Static).update(
-            learned_table(self.names, np.asarray(belief.mean), np.asarray(belief.std))
+            learned_table(self.names, posterior_w(session))
         )
         self.query_one("#finish-hint", Static).update(
             f"Saved to {session.path}\nReplay it with: easyq replay {session.path}   ·   q quits"
@@ -128,7 +156,9 @@ class FinishScreen(Screen[None]):
     @on(BestFound)
     def show_best(self, message: BestFound) -> None:
         self.best = message.index
-        text = best_text(self.names, message.index, message.features)
+        scene = self.session.scene
+        raw = scene.raw_from_normalised(message.features)
+        text = best_text(self.names, message.index, raw, scene.feature_units)
         if self.easyq.viewer is not None:
             text += "\n(playing in the 3D view; r replays it)"
         self.query_one("#best", Static).update(text)

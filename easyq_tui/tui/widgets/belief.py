@@ -35,7 +35,10 @@ def belief_table(
     Returns:
         The table, followed by the delta line when `delta` is given.
     """
-    table = Table(box=None, expand=True, padding=(0, 1), show_edge=False)
+    table = Table(
+        box=None, expand=True, padding=(0, 1), show_edge=False, pad_edge=False,
+        collapse_padding=True,
+    )
     table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
     table.add_column(Text("less │ more", style="dim"), no_wrap=True, width=2 * BAR_HALF + 1)
     table.add_column("weight", justify="right", no_wrap=True)
