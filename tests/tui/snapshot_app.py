@@ -14,10 +14,9 @@ from typing import Any
 import numpy as np
 
 from easyq_tui.engine import Belief, Question, SessionConfig
+from easyq_tui.scenes.lds import LDS
 from easyq_tui.session import PosteriorRecord, QueryRecord
 from easyq_tui.tui.app import EasyqApp, make_app
-
-from easyq_tui.scenes.lds import LDS
 
 LDS_NAMES = LDS.feature_names
 LDS_STD = np.array([0.12, 1.9, 0.07, 0.6, 0.11, 4.3])
