@@ -92,11 +92,18 @@ def who_has_more(a: float, b: float, *, tol: float = 0.05) -> str:
     return "A" if a > b else "B"
 
 
-def raw_number(value: float) -> str:
-    """A raw feature value with two or three significant digits, never in e-notation.
+def raw_number(value: float, std: float | None = None) -> str:
+    """A raw feature value, never in e-notation.
 
-    Examples: 27.3, 1.05, 0.52, 0.031.
+    Args:
+        value: The raw value.
+        std: The feature's spread σ; given, the value gets the decimals that show a tenth of
+            σ (0 to 4), so two options that differ by a visible bar never read the same.
+            Without it: two or three significant digits (27.3, 1.05, 0.52, 0.031).
     """
+    if std is not None and std > 0:
+        decimals = int(np.clip(np.ceil(-np.log10(std / 10)), 0, 4))
+        return f"{value:.{decimals}f}"
     size = abs(value)
     if size >= 100:
         return f"{value:.0f}"

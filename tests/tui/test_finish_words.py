@@ -87,7 +87,8 @@ async def test_the_question_table_shows_raw_values_in_their_units(sessions_dir) 
     for k, name in enumerate(scene.feature_names):
         row = next(line for line in narrow.split("\n") if line.strip().startswith(name))
         cells = row.strip()[len(name):].split()
-        expected = [raw_number(raw_a[k]), raw_number(raw_b[k])]
+        sd = scene.feature_std[k]
+        expected = [raw_number(raw_a[k], sd), raw_number(raw_b[k], sd)]
         if scene.feature_units[k]:
             expected.append(scene.feature_units[k])
         expected += [normalised_number(q.features_a[k]), normalised_number(q.features_b[k])]

@@ -110,3 +110,6 @@ def test_raw_numbers_and_units() -> None:
     assert [raw_number(v) for v in (273.4, 27.34, 1.054, 0.524, 0.0312, -0.98, 0.0)] == [
         "273", "27.3", "1.05", "0.52", "0.031", "-0.98", "0.000"]
     assert with_unit(0.524, "(m/s)²") == "0.52 (m/s)²" and with_unit(0.87, "") == "0.87"
+    # With the feature's spread: decimals down to a tenth of it.
+    assert [raw_number(0.5834, s) for s in (0.06, 0.42, 1.9, 40.0, 1e-9)] == [
+        "0.583", "0.58", "0.6", "1", "0.5834"]

@@ -43,6 +43,7 @@ def feature_table(
     *,
     raw_a: np.ndarray | None = None,
     raw_b: np.ndarray | None = None,
+    std: np.ndarray | None = None,
     units: Sequence[str] | None = None,
     quantities: Sequence[str] | None = None,
 ) -> Table:
@@ -57,6 +58,7 @@ def feature_table(
         raw_a: (d,) raw features of A (normalised × σ); without them only the normalised
             values are shown, under the headers "A" and "B".
         raw_b: (d,) raw features of B.
+        std: (d,) the features' σ: sets the raw values' decimals (`text.raw_number`).
         units: (d,) unit of each raw feature ("" for none).
         quantities: (d,) what each raw feature computes; adds a last column.
 
@@ -71,7 +73,9 @@ def feature_table(
         box=None, expand=True, padding=(0, 1), show_edge=False, pad_edge=False,
         collapse_padding=True,
     )
-    table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
+    # The last column takes the spare width: "measures" when shown (cut first), else the names.
+    wide = quantities is not None
+    table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=None if wide else 1)
     if raw:
         table.add_column(Text("A", style=COLOR_A), justify="right", no_wrap=True)
         table.add_column(Text("B", style=COLOR_B), justify="right", no_wrap=True)
@@ -83,15 +87,16 @@ def feature_table(
     header = Text.assemble(("◀ A more", COLOR_A), "│", ("B more ▶", COLOR_B))
     table.add_column(header, justify="left", no_wrap=True, width=2 * BAR_HALF + 1)
     table.add_column("", justify="left", no_wrap=True)  # who has more: A, B or = (same)
-    if quantities is not None:
-        table.add_column("measures", no_wrap=True, overflow="ellipsis", style="dim")
+    if wide:
+        table.add_column("measures", no_wrap=True, overflow="ellipsis", style="dim", ratio=1)
     for k, name in enumerate(names):
         a, b = float(features_a[k]), float(features_b[k])
         more = who_has_more(a, b)
         style = COLOR_A if more == "A" else COLOR_B if more == "B" else "dim"
         row: list[str | Text] = [name]
         if raw:
-            row += [raw_number(float(raw_a[k])), raw_number(float(raw_b[k]))]  # type: ignore[index]
+            sd = None if std is None else float(std[k])
+            row += [raw_number(float(raw_a[k]), sd), raw_number(float(raw_b[k]), sd)]  # type: ignore[index]
             if any(units):
                 row.append(units[k])
         row += [
@@ -100,8 +105,8 @@ def feature_table(
             diverging_bar(diff[k], scale, BAR_HALF, left_style=COLOR_A, right_style=COLOR_B),
             Text(more, style=style),
         ]
-        if quantities is not None:
-            row.append(quantities[k])
+        if wide:
+            row.append(quantities[k])  # type: ignore[index]
         table.add_row(*row)
     return table
 
@@ -161,7 +166,8 @@ class FeatureTable(Static):
         extra: dict[str, Any] = {}
         std = _feature_std(scene, len(names))
         if std is not None:
-            extra = dict(raw_a=a * std, raw_b=b * std, units=getattr(scene, "feature_units", None))
+            extra = dict(raw_a=a * std, raw_b=b * std, std=std,
+                         units=getattr(scene, "feature_units", None))
             if self._wide and getattr(scene, "feature_quantities", None):
                 extra["quantities"] = scene.feature_quantities
         self.update(feature_table(names, a, b, **extra), layout=False)
