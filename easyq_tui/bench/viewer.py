@@ -40,7 +40,12 @@ HELLO = dict(
 )
 
 
-def _client_main(port: int, arrivals: Any, ready: Any) -> None:
+def _ws_url(viewer: Any) -> str:
+    """The viewer's websocket address with its key (the viewer refuses one without)."""
+    return "ws://" + viewer.url.removeprefix("http://")
+
+
+def _client_main(url: str, arrivals: Any, ready: Any) -> None:
     """A browser stand-in in its own process: sends the camera, decodes every frame.
 
     Puts the perf_counter time (system-wide monotonic clock) of each arrival of B's
@@ -53,7 +58,7 @@ def _client_main(port: int, arrivals: Any, ready: Any) -> None:
 
     async def main() -> None:
         async with websockets.connect(
-            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
+            url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None
         ) as ws:
             await ws.send(msgspec.msgpack.encode(HELLO))
             ready.set()
@@ -83,13 +88,13 @@ def _client_main(port: int, arrivals: Any, ready: Any) -> None:
 class _Client:
     """Runs _client_main in a spawned process, so its decoding does not share our GIL."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, url: str) -> None:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
         self.arrivals = ctx.Queue()
         ready = ctx.Event()
-        self.proc = ctx.Process(target=_client_main, args=(port, self.arrivals, ready), daemon=True)
+        self.proc = ctx.Process(target=_client_main, args=(url, self.arrivals, ready), daemon=True)
         self.proc.start()
         if not ready.wait(60):
             raise RuntimeError("the benchmark client did not connect")
@@ -140,7 +145,7 @@ def _click_ms(viewer: Any, n: int) -> dict[str, float] | None:
     uuid = viewer.gui["A"]._impl.uuid
     seconds = []
     with connect(
-        f"ws://127.0.0.1:{viewer.port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
+        _ws_url(viewer), subprotocols=[f"viser-v{viser.__version__}"], max_size=None
     ) as ws:
         ws.send(msgspec.msgpack.encode(HELLO))
         time.sleep(0.3)
@@ -191,7 +196,7 @@ def bench_scene(name: str, quick: bool) -> dict[str, Any]:
     rollouts = [scene.rollout(u) for u in controls]
     viewer = Viewer(scene, port=0)
     viewer.start()
-    client = _Client(viewer.port)
+    client = _Client(_ws_url(viewer))
     try:
         viewer.set_answer_handler(lambda answer: None)
         viewer.set_playing(False)  # the bench drives frames itself

@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import ipaddress
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -30,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
+from easyq_tui.viewer import network
 from easyq_tui.viewer.nodes import CopyNodes, PoseWriter, build_copy, model_visuals
 from easyq_tui.viewer.playback import Playback
 
@@ -182,6 +184,7 @@ class Viewer:
         self._answered = False
         self._last_slider = 0.0
         self._playback = Playback(self._render, rate=30.0)
+        self._policy = network.NetworkPolicy(host)
         self.url = ""
         self.port = 0
         self.last_switch_seconds: float | None = None
@@ -193,25 +196,24 @@ class Viewer:
         """Start the viser server, build the scene graph and the playback thread.
 
         Returns:
-            The URL to open, with the port viser really bound.
+            The URL to open, with the port viser really bound and the viewer's key (the
+            key is what lets a browser connect: show it only to the person answering).
 
         Raises:
             EasyqError: the host cannot be listened on (not an address of this machine).
         """
-        import viser
-
         with self._lock:
             if self._server is not None:
                 return self.url
             check_bindable(self.host)
-            with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; we print the URL
-                server = viser.ViserServer(host=self.host, port=self._requested_port, verbose=False)
+            # Origin and key checks at the handshake, and only page-like messages (network.py).
+            server = network.open_server(self._policy, host=self.host, port=self._requested_port)
             self._server = server
             self.port = int(server.get_port())
             shown_host = self.host if self.host not in ("", "0.0.0.0", "::") else "127.0.0.1"
             if ":" in shown_host:
                 shown_host = f"[{shown_host}]"
-            self.url = f"http://{shown_host}:{self.port}/"
+            self.url = f"http://{shown_host}:{self.port}/?{network.KEY_PARAM}={self._policy.key}"
             self._build_scene(server)
             self._build_gui(server)
             server.on_client_connect(self._on_client_connect)
@@ -517,6 +519,8 @@ class Viewer:
         # No flush: leaving atomic() wakes viser's sender, which batches within 1/60 s.
 
     def _on_seek(self, t: float) -> None:
+        if not math.isfinite(t):  # network.py drops these; a NaN clock would stop playback
+            return
         self._playback.seek(t)
 
     def _on_answer(self, answer: str) -> None:

@@ -21,7 +21,7 @@ async def test_browser_buttons_answer_and_the_final_pair_is_shown(tmp_path: Path
     session = open_or_create(_args(path, participant="V1", questions=2, no_ranking=True))
     viewer = Viewer(session.scene, port=0)
     viewer.start()
-    client = FakeClient(viewer.port)
+    client = FakeClient(viewer.url)
     try:
         app = _app(session, viewer=viewer, ranking=False)
         async with app.run_test(size=SIZE) as pilot:

@@ -27,7 +27,7 @@ async def test_browser_click_answers_and_finish_shows_the_best(new_session) -> N
         await settle(pilot)
         await until(pilot, lambda: app.viewer_url is not None, "the viewer started")
         assert app.viewer_url == viewer.url and f":{viewer.port}" in text_of(pilot, "#status")
-        client = await asyncio.to_thread(FakeClient, viewer.port)
+        client = await asyncio.to_thread(FakeClient, viewer.url)
         try:
             await asyncio.to_thread(
                 client.wait_for, lambda m: any(x["type"] == "GuiButtonMessage" for x in m))

@@ -4,6 +4,9 @@ Server -> client frames are [8 B inner length][8 B compressed length][zstd msgpa
 [aligned raw buffers]; the msgpack holds {"messages": [{"type": ..., ...}, ...]}.
 Client -> server messages are plain msgpack dicts with a "type". A client counts as
 connected once it has sent its first ViewerCameraMessage.
+
+The viewer refuses a websocket without its key (easyq_tui/viewer/network.py): give the
+client the viewer's URL (`viewer.url`, which carries `?key=`), not just its port.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import asyncio
 import threading
 import time
 from typing import Any
+from urllib.parse import urlsplit
 
 import msgpack
 import viser
@@ -42,15 +46,31 @@ def decode(frame: bytes) -> list[dict[str, Any]]:
     return list(msgpack.unpackb(inner, raw=False, strict_map_key=False)["messages"])
 
 
+def websocket_url(url: str) -> str:
+    """The websocket address of a viewer URL: http://h:p/?key=k -> ws://h:p/?key=k."""
+    if url.startswith("http://"):
+        return "ws://" + url[len("http://") :]
+    return url
+
+
 class FakeClient:
     """One browser tab, run on its own thread and event loop.
 
     Args:
-        port: the viser server's port.
+        url: the viewer's URL with its key (`viewer.url`), or a ws:// address.
+        origin: an Origin header to send (a browser always sends one; None sends none).
+        headers: more handshake headers (e.g. a Cookie).
     """
 
-    def __init__(self, port: int) -> None:
-        self.port = port
+    def __init__(
+        self, url: str, *, origin: str | None = None, headers: dict[str, str] | None = None
+    ) -> None:
+        if not isinstance(url, str):
+            raise TypeError("FakeClient needs the viewer's URL (viewer.url), not its port")
+        self.url = websocket_url(url)
+        self.port = urlsplit(url).port
+        self._origin = origin
+        self._headers = headers or {}
         self.messages: list[dict[str, Any]] = []
         self._lock = threading.Lock()
         self._loop = asyncio.new_event_loop()
@@ -64,9 +84,11 @@ class FakeClient:
 
     async def _connect(self) -> None:
         self._ws = await websockets.connect(
-            f"ws://127.0.0.1:{self.port}",
+            self.url,
             subprotocols=[f"viser-v{viser.__version__}"],
             max_size=None,
+            origin=self._origin,
+            additional_headers=self._headers,
         )
         await self._ws.send(msgpack.packb(CAMERA))
         self._reader = self._loop.create_task(self._read())

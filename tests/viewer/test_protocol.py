@@ -45,7 +45,7 @@ def uuid(viewer, key):
 
 
 def test_clicking_prefer_a_calls_the_handler_with_a_on_viser_thread(viewer, question):
-    client = FakeClient(viewer.port)
+    client = FakeClient(viewer.url)
     try:
         client.wait_for(lambda m: any(x["type"] == "GuiButtonMessage" for x in m))
         client.click(uuid(viewer, "A"))
@@ -67,7 +67,7 @@ def test_clicking_prefer_a_calls_the_handler_with_a_on_viser_thread(viewer, ques
 
 
 def test_about_equal_only_on_weak_questions(viewer, toy_model, question):
-    client = FakeClient(viewer.port)
+    client = FakeClient(viewer.url)
     try:
         a, b = toy_rollout(toy_model, 0.2, 0.0), toy_rollout(toy_model, 0.9, 1.0)
         viewer.show_pair(a, b, title="Q2 (strict)", weak=False)
@@ -83,7 +83,7 @@ def test_about_equal_only_on_weak_questions(viewer, toy_model, question):
 
 def test_no_handler_means_clicks_do_nothing(viewer, question):
     viewer.set_answer_handler(None)
-    client = FakeClient(viewer.port)
+    client = FakeClient(viewer.url)
     try:
         client.click(uuid(viewer, "A"))
         client.wait_for(lambda m: len(m) > 0)
@@ -93,7 +93,7 @@ def test_no_handler_means_clicks_do_nothing(viewer, question):
 
 
 def test_two_tabs_stay_in_sync_and_a_closed_tab_breaks_nothing(viewer, toy_model, question):
-    tab1, tab2 = FakeClient(viewer.port), FakeClient(viewer.port)
+    tab1, tab2 = FakeClient(viewer.url), FakeClient(viewer.url)
     try:
         # Both tabs receive the poses of the animation.
         for tab in (tab1, tab2):
@@ -128,7 +128,7 @@ def test_two_tabs_stay_in_sync_and_a_closed_tab_breaks_nothing(viewer, toy_model
             )
         )
         # A reconnecting tab gets the current state and can answer the new question.
-        tab3 = FakeClient(viewer.port)
+        tab3 = FakeClient(viewer.url)
         try:
             tab3.wait_for(lambda m: any(x["type"] == "GuiButtonMessage" for x in m))
             tab3.click(uuid(viewer, "A"))
@@ -158,7 +158,7 @@ def test_a_new_tab_gets_the_scene_camera(viewer, toy_scene):
             )
         )
 
-    tab = FakeClient(viewer.port)
+    tab = FakeClient(viewer.url)
     try:
         tab.wait_for(camera(True))  # server.initial_camera
         tab.wait_for(camera(False))  # set for this client on connect

@@ -181,7 +181,7 @@ def test_port_comes_from_the_server(toy_scene):
         v2 = Viewer(toy_scene, port=v1.port)  # busy: viser moves on, the url must follow
         v2.start()
         try:
-            assert v2.port != v1.port and v2.url == f"http://127.0.0.1:{v2.port}/"
+            assert v2.port != v1.port and v2.url.startswith(f"http://127.0.0.1:{v2.port}/?key=")
         finally:
             v2.stop()
     finally:

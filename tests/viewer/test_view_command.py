@@ -65,8 +65,8 @@ def test_view_serves_pool_pairs_switches_on_random_and_stops_on_ctrl_c(tmp_path)
     proc, line = start_view(tmp_path, "--host", "0.0.0.0")
     assert "http://127.0.0.1:" in line
     try:
-        port = int(re.search(r":(\d+)/", line).group(1))
-        client = FakeClient(port)
+        url = re.search(r"http://\S+", line).group(0)  # with its ?key=
+        client = FakeClient(url)
         try:
             msgs = client.wait_for(
                 lambda m: (
