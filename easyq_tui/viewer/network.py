@@ -219,7 +219,7 @@ class NetworkPolicy:
             to go on with the websocket handshake.
         """
         is_ws = "websocket" in (v.lower() for v in request.headers.get_all("Upgrade"))
-        kind = "websocket" if is_ws else "HTTP request"
+        kind = "websocket" if is_ws else "page request"
         if self.port is None:
             return connection.respond(http.HTTPStatus.SERVICE_UNAVAILABLE, "Starting.\n")
         reason = self._addresses_ok(request.headers)
@@ -286,8 +286,10 @@ class NetworkPolicy:
         if not isinstance(updates, dict) or set(updates) != {"value"}:
             keys = sorted(map(str, updates))[:5] if isinstance(updates, dict) else "?"
             return f"a GuiUpdateMessage setting {keys} (a page sets only 'value')"
-        handle = None if self._gui is None else self._gui._gui_input_handle_from_uuid.get(
-            message["uuid"]
+        handle = (
+            None
+            if self._gui is None
+            else self._gui._gui_input_handle_from_uuid.get(message["uuid"])
         )
         if handle is None or handle._impl.removed:
             return "a GuiUpdateMessage for no input of this viewer"

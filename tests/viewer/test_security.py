@@ -17,6 +17,7 @@ import time
 from urllib.parse import urlsplit
 
 import msgpack
+import numpy as np
 import pytest
 import viser
 import websockets
@@ -173,7 +174,9 @@ def test_a_refused_client_cannot_answer_and_a_keyed_one_can(viewer, question):
                 ws.send(msgpack.packb(CAMERA))
                 ws.send(
                     msgpack.packb(
-                        dict(type="GuiUpdateMessage", uuid=uuid(viewer, "A"), updates={"value": True})
+                        dict(
+                            type="GuiUpdateMessage", uuid=uuid(viewer, "A"), updates={"value": True}
+                        )
                     )
                 )
                 time.sleep(0.5)
@@ -260,6 +263,22 @@ def poses_of(client, name: str) -> int:
     )
 
 
+def processed(viewer, client, mark: float = 7.0) -> None:
+    """Wait until the server handled everything `client` sent so far.
+
+    A client's messages are handled in order; a camera report ends the sequence and shows up
+    in the server's state of that client (whether or not the policy dropped what came before).
+    """
+    client.send(dict(CAMERA, position=(mark, mark, mark)))
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        if any(np.allclose(c.camera.position, mark) for c in viewer.server.get_clients().values()):
+            time.sleep(0.2)  # the GUI callbacks run on viser's thread pool
+            return
+        time.sleep(0.02)
+    raise AssertionError("the server never handled the client's camera report")
+
+
 def assert_still_works(viewer, question, client, toy_model):
     """The animation runs (the clock advances, poses reach the tab) and a click answers."""
     assert viewer.playback.playing
@@ -301,7 +320,7 @@ def test_a_gui_update_the_page_never_sends_is_ignored(viewer, question, toy_mode
     attacker, user = FakeClient(viewer.url), FakeClient(viewer.url)
     try:
         attacker.send(dict(type="GuiUpdateMessage", uuid=uuid(viewer, target), updates=updates))
-        attacker.wait_for(lambda m: viewer._policy.dropped >= 1)
+        processed(viewer, attacker)
         assert_still_works(viewer, question, user, toy_model)
         assert viewer._policy.dropped == 1
     finally:
@@ -318,9 +337,15 @@ def test_other_messages_the_page_never_sends_are_ignored(viewer, question, toy_m
     try:
         bad = [
             dict(type="ShareUrlRequest"),
-            dict(type="FileTransferStartUpload", source_component_uuid=uuid(viewer, "A"),
-                 transfer_uuid="t", filename="f", mime_type="x", part_count=10**9,
-                 size_bytes=10**12),
+            dict(
+                type="FileTransferStartUpload",
+                source_component_uuid=uuid(viewer, "A"),
+                transfer_uuid="t",
+                filename="f",
+                mime_type="x",
+                part_count=10**9,
+                size_bytes=10**12,
+            ),
             dict(type="GuiButtonHoldMessage", uuid=uuid(viewer, "A"), frequency=1.0),
             dict(CAMERA, position=(math.nan, 0.0, 0.0)),
             dict(CAMERA, image_width=-1),
@@ -330,29 +355,36 @@ def test_other_messages_the_page_never_sends_are_ignored(viewer, question, toy_m
             client.send(message)
         client._call(client._ws.send(b"\xc1 not msgpack"))
         client._call(client._ws.send("a text frame"))
-        client.wait_for(lambda m: viewer._policy.dropped >= len(bad) + 2)
-        time.sleep(0.3)
+        processed(viewer, client)
         assert tunnels == []
         # The same connection is still served, and the rest of the viewer works.
         assert_still_works(viewer, question, client, toy_model)
+        assert viewer._policy.dropped == len(bad) + 2
     finally:
         client.close()
 
 
 def test_what_the_page_sends_passes(viewer, question):
+    def set_value(key, value):
+        client.send(dict(type="GuiUpdateMessage", uuid=uuid(viewer, key), updates={"value": value}))
+
     client = FakeClient(viewer.url)
     try:
         client.send(dict(CAMERA, position=(1.0, -2.0, 0.5)))
-        client.send(dict(type="GuiUpdateMessage", uuid=uuid(viewer, "speed"), updates={"value": "2x"}))
-        client.send(dict(type="GuiUpdateMessage", uuid=uuid(viewer, "time"), updates={"value": 0.5}))
-        client.send(dict(type="GuiUpdateMessage", uuid=uuid(viewer, "play"), updates={"value": False}))
-        deadline = time.monotonic() + 5
-        while viewer.playback.playing and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert viewer.playback.speed == 2.0 and not viewer.playback.playing
-        assert viewer.playback.t == pytest.approx(0.5)
+        set_value("speed", "2x")
+        set_value("play", False)
+        assert until(lambda: viewer.playback.speed == 2.0 and not viewer.playback.playing)
+        set_value("time", 0.5)
+        assert until(lambda: viewer.playback.t == pytest.approx(0.5))
         client.click(uuid(viewer, "equal"))
         assert question.wait() == ["equal"]
         assert viewer._policy.dropped == 0
     finally:
         client.close()
+
+
+def until(condition, timeout: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return condition()
