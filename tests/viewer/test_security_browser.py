@@ -110,7 +110,7 @@ new Promise((resolve) => {
 """
 
 
-def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model):
+def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, caplog):
     import msgpack
     import viser
 
@@ -145,6 +145,34 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model):
         )
         assert clicked == 1
         assert until(lambda: answers == ["A"]), answers
+        # The time slider (arrow keys) and the speed dropdown pass the policy too.
+        assert evaluate(
+            browser,
+            "(() => { const s = document.querySelector('[role=slider]'); s.focus();"
+            " return document.activeElement === s; })()",
+        )
+        for _ in range(3):
+            for kind in ("keyDown", "keyUp"):
+                browser.call(
+                    "Input.dispatchKeyEvent",
+                    type=kind,
+                    key="ArrowRight",
+                    code="ArrowRight",
+                    windowsVirtualKeyCode=39,
+                )
+        assert until(lambda: viewer.playback.t == pytest.approx(0.03)), viewer.playback.t
+        evaluate(
+            browser, "[...document.querySelectorAll('input')].find(x => x.value === '1x').click()"
+        )
+        assert until(
+            lambda: evaluate(
+                browser,
+                "(() => { const o = [...document.querySelectorAll('[role=option]')]"
+                ".find(x => x.textContent === '2x'); if (o) o.click(); return !!o; })()",
+            ),
+            timeout=5,
+        )
+        assert until(lambda: viewer.playback.speed == 2.0), viewer.playback.speed
         assert policy.dropped == 0, "the real page sent something the policy dropped"
 
         # 3. A reload without the query string connects with the cookie of step 2.
@@ -178,6 +206,12 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model):
             )
             assert result == "refused", result
         assert policy.refused == refused + 2
+        # chromium sent this site's cookie (same site): the Origin is what refused it.
+        evil_origin = evil.url.rstrip("/")
+        reasons = [
+            r.getMessage() for r in caplog.records if "refused a websocket" in r.getMessage()
+        ]
+        assert len(reasons) == 2 and all(f"Origin '{evil_origin}'" in r for r in reasons), reasons
         time.sleep(0.5)
         assert answers == ["A"] and viewer.server.get_clients() == {}
         assert not viewer.gui["B"].disabled  # question 2 is still open
