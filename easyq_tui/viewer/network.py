@@ -59,7 +59,7 @@ _COOKIE_PREFIX = "easyq-viewer-key-"
 _WILDCARD = ("", "0.0.0.0", "::")
 _LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1")
 _MAX_TEXT = 10_000  # characters a text input may be set to
-_MAX_LOGGED = 10  # dropped messages logged per connection (then one "and more" line)
+_MAX_LOGGED = 10  # refusals, and dropped messages per connection, logged as warnings
 _CAMERA_VECTORS = {"wxyz": 4, "position": 3, "look_at": 3, "up_direction": 3}
 _CAMERA_SCALARS = ("fov", "near", "far")
 _CAMERA_SIZES = ("image_height", "image_width")
@@ -228,10 +228,19 @@ class NetworkPolicy:
             reason = "no key or a wrong key"
         if reason is not None:
             self.refused += 1
-            log.warning("viewer: refused a %s for %s: %s", kind, _path_only(request.path), reason)
+            # A tab left open from an earlier run retries every few seconds with an old key:
+            # say it a few times, not forever.
+            level = logging.WARNING if self.refused <= _MAX_LOGGED else logging.DEBUG
+            log.log(
+                level, "viewer: refused a %s for %s: %s", kind, _path_only(request.path), reason
+            )
+            if self.refused == _MAX_LOGGED:
+                log.warning("viewer: further refused requests are logged at DEBUG level only")
             text = (
                 "This easyq viewer needs its key: open the whole URL easyq printed "
                 "(http://...:port/?key=...).\n"
+                if via is None and reason.startswith("no key")
+                else "This easyq viewer answers only its own page at the address easyq printed.\n"
             )
             return connection.respond(http.HTTPStatus.FORBIDDEN, text)
         if is_ws:
@@ -243,7 +252,6 @@ class NetworkPolicy:
         # The key must not leave this page: no Referer, no framing by other pages.
         response.headers["Referrer-Policy"] = "no-referrer"
         response.headers["X-Frame-Options"] = "DENY"
-        response.headers["Cache-Control"] = "no-store"
         if via == "query":
             response.headers["Set-Cookie"] = (
                 f"{self.cookie_name}={self.key}; Path=/; HttpOnly; SameSite=Strict"
