@@ -51,8 +51,8 @@ _POSE_EPS = 1e-7
 _MAX_TRACE_POINTS = 300
 
 HOST_WARNING = (
-    "warning: the viewer listens on {host}: anyone who can reach this machine on that "
-    "network can watch the questions and answer them"
+    "warning: the viewer listens on {host}: anyone on that network who has its URL (sent "
+    "unencrypted, key included) can watch the questions and answer them"
 )
 
 
