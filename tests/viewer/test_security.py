@@ -388,3 +388,24 @@ def until(condition, timeout: float = 5.0) -> bool:
     while not condition() and time.monotonic() < deadline:
         time.sleep(0.02)
     return condition()
+
+
+@pytest.mark.slow
+def test_easyq_view_prints_the_keyed_url_and_refuses_without_it(tmp_path):
+    import re
+
+    from .test_view_command import start_view, stop
+
+    proc, line = start_view(tmp_path)
+    try:
+        url = re.search(r"http://\S+", line).group(0)
+        assert re.fullmatch(r"http://127\.0\.0\.1:\d+/\?key=[\w-]{40,}", url), url
+        key = urlsplit(url).query.removeprefix("key=")
+        port = urlsplit(url).port
+        assert handshake(f"ws://127.0.0.1:{port}/") == 403
+        assert handshake(websocket_url(url), origin="http://evil.example") == 403
+        assert handshake(websocket_url(url), origin=f"http://127.0.0.1:{port}") == 101
+    finally:
+        code, err = stop(proc)
+    assert code == 0, err
+    assert "refused a websocket" in err and key not in err
