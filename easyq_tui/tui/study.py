@@ -184,6 +184,19 @@ class _StudyScreen(Screen[None]):
     def too_soon(self) -> bool:
         return time.monotonic() - self.prompted_at < self.study_app.debounce
 
+    def show_table(self, features_a: np.ndarray, features_b: np.ndarray) -> None:
+        """Show the two options' features, and lay the table out again.
+
+        `FeatureTable.show` skips the layout pass (the question screen fixes the table's
+        height for speed). Here the table's height is `auto`, and Textual caches a widget's
+        box model until *that widget* asks for a layout: without this refresh the table kept
+        the one-line height it had while empty, so the first question of a screen (and the
+        final pair, a new screen) showed only the header until the terminal was resized.
+        """
+        table = self.query_one(FeatureTable)
+        table.show(self.names, features_a, features_b)
+        table.refresh(layout=True)
+
     def status(self, text: str) -> None:
         url = self.study_app.viewer_url
         where = f"  ·  3D view: [u]{url}[/u]" if url else ""
@@ -386,7 +399,7 @@ class StudyQuestionScreen(_StudyScreen):
             self.study_app.advance()
             return
         self.question = question
-        self.query_one(FeatureTable).show(self.names, question.features_a, question.features_b)
+        self.show_table(question.features_a, question.features_b)
         self.query_one("#panel").border_subtitle = f"[{COLOR_A}]1 = A[/]   [{COLOR_B}]2 = B[/]"
         self.status(f"[b]Question {question.number} of {self.total}[/b]")
         self.query_one("#items", Static).update(
@@ -420,8 +433,7 @@ class StudyQuestionScreen(_StudyScreen):
         self.query_one("#items", Static).update(f"[dim]{text}[/dim]")
 
     def _show_record(self, record: Any) -> None:
-        self.query_one(FeatureTable).show(self.names, np.asarray(record.features_a),
-                                          np.asarray(record.features_b))
+        self.show_table(np.asarray(record.features_a), np.asarray(record.features_b))
         self.status(f"[b]Question {record.number} of {self.total}[/b]  ·  you chose {record.answer}")
 
     def _ask_easy(self) -> None:
@@ -503,7 +515,7 @@ class FinalScreen(_StudyScreen):
         if message.final is None:
             self.finish()
             return
-        self.query_one(FeatureTable).show(self.names, message.features_a, message.features_b)
+        self.show_table(message.features_a, message.features_b)
         self.query_one("#items", Static).update(
             f"Watch both trajectories, then rate:\n[b]{study.FINAL_ITEM}[/b]\n{likert_scale()}\n"
             "Press 1 (disagree) … 7 (agree)."

@@ -1,0 +1,67 @@
+"""The study's feature table shows its rows on the first question and the final pair (issue 13.3).
+
+Both are the first table drawn on a new screen; the table once kept its empty one-line height
+there (only the header showed) until the terminal was resized.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import pytest
+
+from easyq_tui.commands.study import open_or_create
+from easyq_tui.tui.study import FinalScreen, StudyApp, StudyQuestionScreen
+from tests.tui.helpers import text_of
+
+
+def _session(path: Path):
+    args = argparse.Namespace(scene="lds", participant="P09", questions=2, session=str(path),
+                              no_viewer=True, port=0, no_ranking=True, pool=400, samples=40,
+                              final_budget=20)
+    return open_or_create(args)
+
+
+async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
+    deadline = time.monotonic() + patience
+    while time.monotonic() < deadline:
+        assert not pilot.app.errors, pilot.app.errors
+        if condition():
+            return
+        await pilot.pause(0.02)
+    raise AssertionError(f"never reached: {what}")
+
+
+def table_rows(pilot, names: tuple[str, ...]) -> list[str]:
+    """The table's lines below its header that start with a feature's name (as drawn)."""
+    lines = text_of(pilot, "#features").split("\n")
+    assert lines and "feature" in lines[0], lines
+    rows = [line for line in lines[1:] if line.strip()]
+    for row, name in zip(rows, names, strict=False):
+        assert row.strip().startswith(name[:5]), (row, name)
+    return rows
+
+
+@pytest.mark.parametrize("size", [(80, 24), (160, 50)])
+async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
+        tmp_path: Path, size: tuple[int, int]) -> None:
+    session = _session(tmp_path / "p09.json")
+    names = tuple(session.scene.feature_names)
+    app = StudyApp(session, ranking=False, debounce=0.0, final_evaluations=20)
+    async with app.run_test(size=size) as pilot:
+        await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
+                     and app.screen.phase == "answer", "question 1")
+        await pilot.pause()
+        assert len(table_rows(pilot, names)) == len(names), text_of(pilot, "#features")
+        for _ in range(2):
+            await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
+                         and app.screen.phase == "answer", "a question")
+            await pilot.press("1")
+            await _until(pilot, lambda: app.screen.phase == "easy", "the items")
+            await pilot.press("4", "y")
+        await _until(pilot, lambda: isinstance(app.screen, FinalScreen) and app.screen.ready,
+                     "the final pair")
+        await pilot.pause()
+        assert len(table_rows(pilot, names)) == len(names), text_of(pilot, "#features")
