@@ -60,6 +60,7 @@ class RunSpec:
         variant: about-equal "use"/"discard"; unknown-delta "known"/"learn" (weak) or "" (strict);
             stopping "interpretability"/"constant"; otherwise "".
         n_samples: M, posterior samples.
+        delta_prior_max: upper end of the learned delta's uniform prior U[0, delta_prior_max].
     """
 
     experiment: str
@@ -73,6 +74,7 @@ class RunSpec:
     pool_seed: int = 0
     variant: str = ""
     n_samples: int = 100
+    delta_prior_max: float = 3.0
 
     @property
     def key(self) -> tuple:
@@ -194,7 +196,7 @@ def run_one(spec: RunSpec) -> dict:
                         spec.method, spec.query_type, spec.variant)
     weak = spec.query_type == "weak"
     delta = _model_delta(spec, user)
-    config = posterior.SamplerConfig(n_samples=spec.n_samples)
+    config = posterior.SamplerConfig(n_samples=spec.n_samples, delta_max=spec.delta_prior_max)
     if delta == "learn":
         samples = posterior.prior_samples(d, rng, config, learn_delta=True)
     else:
@@ -323,7 +325,8 @@ def continuous_query(scene, samples_w: np.ndarray, delta, method: str, rng: np.r
 
 def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
          query_types: Sequence[str], n_users: int, queries: int, seed: int = 0,
-         pool_size: int = 1000, n_samples: int = 100) -> list[RunSpec]:
+         pool_size: int = 1000, n_samples: int = 100,
+         delta_prior_max: float = 3.0) -> list[RunSpec]:
     """Every run of an experiment, in a fixed order.
 
     Args:
@@ -338,6 +341,7 @@ def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
         seed: the experiment seed (also the pool's seed).
         pool_size: N.
         n_samples: M.
+        delta_prior_max: the learned delta's prior is U[0, delta_prior_max] ("unknown-delta").
 
     Returns:
         The runs.
@@ -345,7 +349,7 @@ def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
     if experiment not in EXPERIMENTS:
         raise ValueError(experiment)
     base = dict(experiment=experiment, seed=seed, queries=queries, pool_size=pool_size,
-                pool_seed=seed, n_samples=n_samples)
+                pool_seed=seed, n_samples=n_samples, delta_prior_max=delta_prior_max)
     combos: list[tuple[str, str, str, int]] = []  # (method, query_type, variant, n_users)
     if experiment == "alignment":
         combos = [(m, q, "", n_users) for m in methods for q in query_types]

@@ -22,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of users, answers and the pool")
     parser.add_argument("--pool", type=int, default=1000, help="pool size N")
     parser.add_argument("--samples", type=int, default=100, help="posterior samples M")
+    parser.add_argument("--delta-prior-max", type=float, default=3.0, metavar="X",
+                        help="unknown-delta: the learned delta's prior is U[0, X] (default: 3)")
     backend = parser.add_mutually_exclusive_group()
     backend.add_argument("--workers", type=int, default=None,
                          help="local worker processes (default: the number of cores; 0 = in process)")
@@ -59,6 +61,8 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
                              ("--pool", args.pool, 2), ("--samples", args.samples, 2)):
         if value < low:
             raise EasyqError(f"{name} must be at least {low}, got {value}")
+    if not 0 < args.delta_prior_max < 1e6:  # also refuses nan and inf
+        raise EasyqError(f"--delta-prior-max must be a number in (0, 1e6), got {args.delta_prior_max}")
     if args.workers is not None and args.workers < 0:
         raise EasyqError(f"--workers must be 0 or more, got {args.workers}")
     if args.experiment == "continuous" and not any(s in ("lds", "driver", "tosser") for s in scenes):
@@ -103,7 +107,8 @@ def _main(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     specs = simulate.plan(args.experiment, scenes, methods, qtypes, args.users, args.queries,
-                          seed=args.seed, pool_size=args.pool, n_samples=args.samples)
+                          seed=args.seed, pool_size=args.pool, n_samples=args.samples,
+                          delta_prior_max=args.delta_prior_max)
     reused, reused_meta = _load_resume(args.resume, args, specs) if args.resume else ({}, {})
     todo = [s for s in specs if s.key not in reused]
 
@@ -132,7 +137,8 @@ def _main(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     meta = dict(experiment=args.experiment, scenes=scenes, methods=methods, query_types=qtypes,
                 users=args.users, queries=args.queries, seed=args.seed, pool=args.pool,
-                samples=args.samples, workers=None if args.scheduler else workers,
+                samples=args.samples, delta_prior_max=args.delta_prior_max,
+                workers=None if args.scheduler else workers,
                 scheduler=args.scheduler, wall_seconds=round(wall, 1),
                 planned_runs=len(specs), finished_runs=len(runs),
                 interrupted=outcome.interrupted, failed=outcome.failed[:20],
@@ -229,7 +235,8 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
         try:
             key = run_key(run)
             spec: RunSpec | None = planned.get(key)
-            same = spec is not None and all(run[f] == getattr(spec, f) for f in RUN_SETTINGS)
+            same = spec is not None and all(run[f] == getattr(spec, f) for f in RUN_SETTINGS) \
+                and run.get("delta_prior_max", 3.0) == spec.delta_prior_max  # older files: 3
         except (KeyError, TypeError):
             raise EasyqError(f"--resume {path} holds a run without its settings") from None
         name = " ".join(str(k) for k in key[:4] if k) + f" user {key[4]}"
@@ -251,6 +258,8 @@ def _command(args: argparse.Namespace) -> str:
              f"--methods {args.methods}", f"--query-type {args.query_type}",
              f"--users {args.users}", f"--queries {args.queries}", f"--seed {args.seed}",
              f"--pool {args.pool}", f"--samples {args.samples}"]
+    if args.delta_prior_max != 3.0:
+        parts.append(f"--delta-prior-max {args.delta_prior_max:g}")
     if args.scheduler:
         parts.append(f"--scheduler {args.scheduler}")
     elif args.workers is not None:

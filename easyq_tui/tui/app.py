@@ -7,6 +7,7 @@ the app drives the `Viewer` facade and hops its callbacks onto the event loop.
 
 from __future__ import annotations
 
+import asyncio
 import time
 from typing import Any
 
@@ -19,6 +20,7 @@ from easyq_tui.tui.messages import AnswerGiven
 from easyq_tui.tui.screens.finish import FinishScreen
 from easyq_tui.tui.screens.question import QuestionScreen
 from easyq_tui.tui.screens.replay import ReplayScreen
+from easyq_tui.tui.workers import install_quit_signals, remove_quit_signals
 
 
 class EasyqApp(App[int]):
@@ -33,7 +35,10 @@ class EasyqApp(App[int]):
     ]
 
     viewer_url: reactive[str | None] = reactive(None, repaint=False)
-    """The 3D viewer's address once it runs."""
+    """The 3D viewer's address once it runs, exactly as the viewer gives it."""
+
+    network_warning: reactive[str | None] = reactive(None, repaint=False)
+    """Set when the viewer listens on an address other machines can reach (`--host`)."""
 
     def __init__(self, session: Any, *, viewer: Any = None, replay: bool = False) -> None:
         """Args:
@@ -49,6 +54,7 @@ class EasyqApp(App[int]):
         """(question number, time.perf_counter()) each time a question finished drawing."""
 
     def on_mount(self) -> None:
+        install_quit_signals(self._on_signal)
         if self.session is None:
             return  # the snapshot harness pushes its own screens
         if self.viewer is not None:
@@ -61,6 +67,7 @@ class EasyqApp(App[int]):
             self.push_screen(QuestionScreen(self.session))
 
     def on_unmount(self) -> None:
+        remove_quit_signals()
         if self.viewer is not None:
             try:
                 self.viewer.stop()
@@ -68,12 +75,27 @@ class EasyqApp(App[int]):
                 pass
 
     async def action_quit(self) -> None:
-        """Quit once a running answer has been saved; the session resumes from the file."""
+        """Quit at once, or once an answer being saved is on disk; the session resumes from the file.
+
+        A search for the next question is not waited for (it can take minutes on a large
+        pool): the exit cancels its worker, which abandons the search (`wait_cancellable`).
+        """
+        await self._quit(0)
+
+    async def _quit(self, code: int) -> None:
+        screen = self.screen
         running = [w for w in self.workers if w.group == "learner" and w.is_running]
-        if running:
+        if running and isinstance(screen, QuestionScreen) and screen.saving is not None:
             self.notify("Saving…", timeout=2)
-            await self.workers.wait_for_complete(running)
-        self.exit(0)
+            for _ in range(200):  # a save is milliseconds; the posterior update before it too
+                if screen.saving is None or not any(w.is_running for w in running):
+                    break
+                await asyncio.sleep(0.01)
+        self.exit(code)
+
+    def _on_signal(self, sig: int) -> None:
+        """SIGTERM / SIGHUP: quit as `q` does (the terminal is restored), exit code 128 + sig."""
+        self.run_worker(self._quit(128 + int(sig)), group="quit", exclusive=True)
 
     # ---- screens -----------------------------------------------------------------------
 
@@ -95,6 +117,8 @@ class EasyqApp(App[int]):
         except Exception as exc:  # noqa: BLE001 - the terminal works without the 3D view
             self.call_from_thread(self._viewer_failed, str(exc) or type(exc).__name__)
             return
+        warning = network_warning(self.viewer)
+        self.call_from_thread(setattr, self, "network_warning", warning)
         self.call_from_thread(setattr, self, "viewer_url", url)
 
     def _viewer_failed(self, error: str) -> None:
@@ -162,6 +186,28 @@ class EasyqApp(App[int]):
     @on(AnswerGiven)
     def _stray_answer(self, message: AnswerGiven) -> None:
         """An answer that reached the app (no question screen on top) is dropped."""
+
+
+def network_warning(viewer: Any) -> str | None:
+    """The header's warning when a started viewer can be reached from other machines, else None.
+
+    Args:
+        viewer: A started `viewer.Viewer` (its `host` is the address it listens on), or None.
+
+    Returns:
+        One line of Rich markup, or None on a loopback address.
+    """
+    if viewer is None:
+        return None
+    from easyq_tui.viewer import host_warning  # already imported: the viewer object exists
+
+    host = str(getattr(viewer, "host", "127.0.0.1"))
+    if host_warning(host) is None:
+        return None
+    shown = f"[{host}]" if ":" in host else host or "0.0.0.0"
+    where = " (every address of this machine)" if host in ("", "0.0.0.0", "::") else ""
+    return (f"⚠ [b]Visible on the network[/b]: the 3D view listens on {shown}:{viewer.port}"
+            f"{where}; anyone who can reach it there can watch and answer this session.")
 
 
 def make_app(session: Any, *, viewer: Any = None, replay: bool = False) -> EasyqApp:

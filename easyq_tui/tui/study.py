@@ -29,6 +29,12 @@ from textual.widgets import Footer, Static
 from easyq_tui import study
 from easyq_tui.tui.text import COLOR_A, COLOR_B
 from easyq_tui.tui.widgets import FeatureTable
+from easyq_tui.tui.workers import (
+    Abandoned,
+    install_quit_signals,
+    remove_quit_signals,
+    wait_cancellable,
+)
 
 STOP_REASON = "study complete"
 LIKERT_KEYS = tuple(str(k) for k in range(1, 8))
@@ -115,6 +121,7 @@ class StudyApp(App[int]):
         """Every failure shown to the participant."""
 
     def on_mount(self) -> None:
+        install_quit_signals(lambda sig: self.exit(128 + sig))
         self.advance()
 
     def advance(self) -> None:
@@ -138,6 +145,7 @@ class StudyApp(App[int]):
         self.exit(0)
 
     def on_unmount(self) -> None:
+        remove_quit_signals()
         if self.viewer is not None:
             self.viewer.set_answer_handler(None)
 
@@ -200,7 +208,10 @@ class _StudyScreen(Screen[None]):
     def status(self, text: str) -> None:
         url = self.study_app.viewer_url
         where = f"  ·  3D view: [u]{url}[/u]" if url else ""
-        self.query_one("#status", Static).update(text + where)
+        from easyq_tui.tui.app import network_warning
+
+        warning = network_warning(self.study_app.viewer)
+        self.query_one("#status", Static).update(text + where + (f"\n{warning}" if warning else ""))
 
     @on(StudyFailed)
     def failed(self, message: StudyFailed) -> None:
@@ -300,6 +311,7 @@ class StudyQuestionScreen(_StudyScreen):
     def __init__(self, session: Any) -> None:
         super().__init__(session)
         self.phase = "busy"  # busy | answer | easy | distinguish
+        self.busy_text = ""
         self.question: Any = None
         self.easy: int | None = None
         self.shown_at = time.monotonic()
@@ -320,7 +332,11 @@ class StudyQuestionScreen(_StudyScreen):
 
     # keys ------------------------------------------------------------------------------
     def action_key(self, key: str) -> None:
-        if self.phase == "busy" or self.too_soon():
+        if self.phase == "busy":
+            self.query_one("#items", Static).update(
+                f"[dim]{self.busy_text}[/dim]\n[b]Busy[/b]: your key {key} was not taken.")
+            return
+        if self.too_soon():
             return
         if self.phase == "answer" and key in ("1", "2"):
             self.give_answer("A" if key == "1" else "B", "keyboard")
@@ -334,7 +350,7 @@ class StudyQuestionScreen(_StudyScreen):
         if self.phase != "answer":
             return
         seconds = time.monotonic() - self.shown_at
-        self._busy(f"Recorded {answer}.")
+        self._busy(f"Saving your answer {answer}…")
         self.record_answer(answer, seconds)
 
     def from_viewer(self, answer: str) -> None:
@@ -356,11 +372,13 @@ class StudyQuestionScreen(_StudyScreen):
     def _guarded(self, job: Any) -> None:
         try:
             job()
+        except Abandoned:
+            pass  # quitting: the search is dropped, everything answered is saved
         except Exception as exc:  # noqa: BLE001 - shown to the person; the file is intact
             self.post_message(StudyFailed(str(exc) or type(exc).__name__))
 
     def _post_question(self) -> None:
-        question = self.session.next_question()
+        question = wait_cancellable(self.session.next_question)
         if question is not None and self.study_app.viewer is not None:
             a, b = self.session.rollout(question.i), self.session.rollout(question.j)
             self.study_app.viewer_pair(a, b, f"Question {question.number} of {self.total}",
@@ -422,12 +440,16 @@ class StudyQuestionScreen(_StudyScreen):
             self._ask_easy()
         elif self.question is not None and len(self.session.records) == self.question.number - 1:
             self.phase = "answer"  # the question on screen is still the open one: answer again
+            self.query_one("#items", Static).update(
+                "[b]Your answer was NOT saved[/b] (see the message), so it is not recorded.\n"
+                f"Which do you prefer?  Press [{COLOR_A}]1[/] for A or [{COLOR_B}]2[/] for B.")
         else:
             self._busy("Could not continue: press q (everything is saved) and resume with --session.")
 
     # helpers ---------------------------------------------------------------------------
     def _busy(self, text: str) -> None:
         self.phase = "busy"
+        self.busy_text = text
         if self.study_app.viewer is not None:
             self.study_app.viewer.set_answer_handler(None)
         self.query_one("#items", Static).update(f"[dim]{text}[/dim]")
@@ -499,14 +521,16 @@ class FinalScreen(_StudyScreen):
                                                "is not tractable")
                 self.post_message(StudyFinalReady(None, None, None))
                 return
-            final = study.prepare_final(self.session,
-                                        max_evaluations=self.study_app.final_evaluations)
+            final = wait_cancellable(lambda: study.prepare_final(
+                self.session, max_evaluations=self.study_app.final_evaluations))
             a, b = study.final_controls(final, "A"), study.final_controls(final, "B")
             if self.study_app.viewer is not None:
                 self.study_app.viewer_pair(scene.rollout(a), scene.rollout(b), "Final comparison",
                                            "Watch both, then rate them in the terminal.")
             fa, fb = scene.features(np.stack([a, b]))
             self.post_message(StudyFinalReady(final, fa, fb))
+        except Abandoned:
+            pass  # quitting: the final pair is prepared again on resume
         except Exception as exc:  # noqa: BLE001
             self.post_message(StudyFailed(str(exc) or type(exc).__name__))
 

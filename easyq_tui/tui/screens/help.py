@@ -37,6 +37,13 @@ class HelpScreen(ModalScreen[None]):
         Binding("question_mark", "dismiss", "Close", key_display="?"),
     ]
 
+    def __init__(self, text: str = HELP_TEXT) -> None:
+        """Args:
+        text: The help to show (Rich markup); the question screen's by default.
+        """
+        super().__init__()
+        self.text = text
+
     def compose(self) -> ComposeResult:
         with Vertical(id="help-box"):
-            yield Static(HELP_TEXT, id="help-text")
+            yield Static(self.text, id="help-text")

@@ -1,8 +1,14 @@
 """The question screen: A or B (or About Equal), what differs, what the robot believes.
 
 The learner's work (posterior update, choosing the next pair) runs in one thread worker at a
-time (group "learner"); it ends by posting `QuestionReady`. Answer keys are ignored while a
-question is being computed, so every answer belongs to the question the person saw.
+time (group "learner"); it ends by posting `QuestionReady`. Answer keys are not taken while a
+question is being computed, so every answer belongs to the question the person saw; the screen
+says so when a key was not taken.
+
+Quitting never waits for a search (the choice of the next question): only for a save in
+progress. The search itself runs in a daemon thread that the worker waits for in short
+slices, so a cancelled worker (on quit) returns at once and the search is abandoned
+(`wait_cancellable`).
 """
 
 from __future__ import annotations
@@ -10,6 +16,8 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING, Any
 
+from rich.markup import escape
+from rich.text import Text
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -28,6 +36,7 @@ from easyq_tui.tui.messages import (
 )
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
+from easyq_tui.tui.workers import Abandoned, wait_cancellable
 
 if TYPE_CHECKING:
     from easyq_tui.tui.app import EasyqApp
@@ -35,6 +44,12 @@ if TYPE_CHECKING:
 STOP_REASON_THEOREM = "the best question was no longer worth its cost (Theorem 3)"
 STOP_REASON_PERSON = "you chose to finish"
 STOP_REASON_ALL_ASKED = "every question of this session was asked"
+
+KEY_WORDS = {"A": "1", "B": "2", "equal": "="}
+"""The key that gives each answer (for "your key … was not taken")."""
+
+STRICT_NO_EQUAL = "About Equal is not offered in strict questions: press 1 for A or 2 for B."
+
 
 METHOD_WORDS = {
     "information": "information gain",
@@ -60,11 +75,19 @@ def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, 
     )
 
 
+def show_network_warning(screen: Screen[Any], warning: str | None) -> None:
+    """Show (or hide) the persistent "visible on the network" line of `question_layout`."""
+    line = screen.query_one("#network", Static)
+    line.display = bool(warning)
+    line.update(warning or "")
+
+
 def question_layout() -> ComposeResult:
     """The status line, the A/B table with the prediction, the belief and the history.
 
     Shared by the question screen and the replay screen, which show the same things.
     """
+    yield Static(id="network")
     yield Static(id="status")
     with Vertical(id="question-panel"):
         yield FeatureTable(id="features")
@@ -82,6 +105,9 @@ class QuestionScreen(Screen[None]):
         Binding("2", "answer('B')", "B"),
         Binding("equals_sign", "answer('equal')", "About equal", key_display="="),
         Binding("0", "answer('equal')", "About equal", show=False),
+        # Strict sessions: the same keys say why they do nothing (checked after the two above).
+        Binding("equals_sign", "equal_not_offered", show=False),
+        Binding("0", "equal_not_offered", show=False),
         Binding("r", "replay", "Replay"),
         Binding("u", "undo", "Undo"),
         Binding("s", "finish", "Finish"),
@@ -89,9 +115,14 @@ class QuestionScreen(Screen[None]):
     ]
 
     busy: reactive[bool] = reactive(True, repaint=False)
-    """True while the learner computes; answer keys are ignored then. Neither a repaint nor a
+    """True while the learner computes; answer keys are not taken then. Neither a repaint nor a
     bindings reactive: repainting the whole screen, or recomposing the footer, on each change
     cost 50-60 ms of every answer's latency."""
+
+    saving: str | None = None
+    """What a running worker is saving ("answer B", "undo", "finish"), None when no save is
+    pending: the app waits for it on quit, and a failure before it is confirmed means that
+    nothing was recorded."""
 
     def __init__(self, session: Any) -> None:
         """Args:
@@ -103,6 +134,8 @@ class QuestionScreen(Screen[None]):
         """The question on screen (an `engine.Question`), None while none is shown."""
         self.shown_at = time.monotonic()
         self.names = tuple(session.scene.feature_names)
+        self.busy_text = ""
+        """What the screen is doing while busy (kept for the "key not taken" line)."""
 
     @property
     def easyq(self) -> EasyqApp:
@@ -119,6 +152,7 @@ class QuestionScreen(Screen[None]):
         self.query_one("#belief").border_title = "What the robot thinks you want"
         self.query_one("#history").border_title = "Bits per question"
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
+        self.watch(self.app, "network_warning", lambda w: show_network_warning(self, w))
         self._show_status()
         self._set_busy("Choosing the first question…")
         self.compute_question()
@@ -126,10 +160,16 @@ class QuestionScreen(Screen[None]):
     # ---- keys ---------------------------------------------------------------------------
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        """Hide About Equal in a strict session."""
+        """Hide About Equal in a strict session; its keys then explain themselves."""
         if action == "answer" and parameters == ("equal",):
             return bool(self.session.config.weak)
+        if action == "equal_not_offered":
+            return not self.session.config.weak
         return True
+
+    def action_equal_not_offered(self) -> None:
+        """`=` or `0` in a strict session: say why nothing happens."""
+        self.notify(STRICT_NO_EQUAL, timeout=4)
 
     def action_answer(self, answer: str) -> None:
         """A key answered the question on screen."""
@@ -142,19 +182,21 @@ class QuestionScreen(Screen[None]):
     def action_undo(self) -> None:
         """Take back the last answer and ask its question again."""
         if self.busy:
+            self._not_taken("your key u was")
             return
         if not self.session.records:
             self.notify("Nothing to undo yet.", timeout=3)
             return
-        self._set_busy("Undoing the last answer…")
+        self._set_busy("Undoing the last answer…", saving="undo")
         self.undo_answer()
 
     def action_finish(self) -> None:
         """Stop asking and show what the robot learned."""
         if self.busy:
+            self._not_taken("your key s was")
             return
         worth = self.question is None or self.question.worth_asking
-        self._set_busy("Finishing…")
+        self._set_busy("Finishing…", saving="finish")
         self.finish_session(STOP_REASON_PERSON if worth else STOP_REASON_THEOREM)
 
     def action_help(self) -> None:
@@ -166,9 +208,13 @@ class QuestionScreen(Screen[None]):
 
     def _post_question(self) -> None:
         """Compute the next question and post it; runs inside a learner worker."""
-        question = self.session.next_question()
-        learner = question.learner if question is not None else None
-        belief = self.session.belief(learner)
+
+        def search() -> tuple[Any, Any]:
+            question = self.session.next_question()
+            learner = question.learner if question is not None else None
+            return question, self.session.belief(learner)
+
+        question, belief = wait_cancellable(search)
         bits, costs = answer_history(self.session.records)
         self.post_message(QuestionReady(question, belief, bits, costs))
 
@@ -176,6 +222,8 @@ class QuestionScreen(Screen[None]):
         """Run `job` and report any failure as a message instead of killing the app."""
         try:
             job()
+        except Abandoned:
+            pass  # the app is quitting: nothing was left unsaved
         except Exception as exc:  # noqa: BLE001 - shown to the person, the file is intact
             self.post_message(LearnerFailed(str(exc) or type(exc).__name__))
 
@@ -219,14 +267,21 @@ class QuestionScreen(Screen[None]):
 
     @on(AnswerGiven)
     def send_answer(self, message: AnswerGiven) -> None:
-        """Hand a valid answer to the learner; ignore it while busy or when not offered."""
+        """Hand a valid answer to the learner; say so when it is not taken (busy, not offered)."""
         question = self.question
-        if self.busy or question is None:
+        given = (f"your key {KEY_WORDS.get(message.answer, message.answer)} was"
+                 if message.source == "keyboard" else f"your click on {message.answer} was")
+        if self.busy:
+            self._not_taken(given)
+            return
+        if question is None:
+            self.notify(f"No question is open: {given} not taken.", timeout=4)
             return
         if message.answer == "equal" and not question.weak:
+            self.notify(STRICT_NO_EQUAL, timeout=4)
             return
         seconds = time.monotonic() - self.shown_at
-        self._set_busy(f"Recorded {message.answer}. Choosing the next question…")
+        self._set_busy(f"Saving your answer {message.answer}…", saving=f"answer {message.answer}")
         self.record_answer(message.answer, seconds)
 
     @on(QuestionReady)
@@ -245,7 +300,7 @@ class QuestionScreen(Screen[None]):
         panel.border_title = (
             f"Question {question.number} — A: trajectory #{question.i} · B: trajectory #{question.j}"
         )
-        panel.border_subtitle = "1 = A   2 = B" + ("   = About equal" if question.weak else "")
+        self._show_question_keys(question)
         self.query_one(FeatureTable).show(self.names, question.features_a, question.features_b)
         self.query_one("#prediction", Static).update(prediction_text(question), layout=False)
         self.query_one(BeliefPanel).show(self.names, message.belief)
@@ -257,6 +312,7 @@ class QuestionScreen(Screen[None]):
         self.query_one(StoppingPanel).show(
             question.info_gain, question.cost, question.stop_value, question.worth_asking
         )
+        self.query_one(StoppingPanel).remove_class("failed")
         self.busy = False
         self._show_status()
         self.easyq.show_question_in_viewer(question)
@@ -266,31 +322,70 @@ class QuestionScreen(Screen[None]):
     @on(AnswerRecorded)
     def answer_saved(self, message: AnswerRecorded) -> None:
         """The answer is on disk: say so (the next question follows from the same worker)."""
+        self.saving = None
+        self._set_busy(f"Saved {message.record.answer}. Choosing the next question…")
         self._show_status()
 
     @on(AnswerUndone)
     def answer_undone(self, message: AnswerUndone) -> None:
+        self.saving = None
         if message.record is not None:
             self.notify(f"Took back answer {message.record.number} ({message.record.answer}).", timeout=3)
 
     @on(SessionFinished)
     def session_finished(self, message: SessionFinished) -> None:
+        self.saving = None
         self.easyq.show_finish()
 
     @on(LearnerFailed)
     def learner_failed(self, message: LearnerFailed) -> None:
-        """Show the failure; the session file holds every answer up to the last one saved."""
+        """Say what failed and what is saved; the file holds every answer up to the last saved."""
+        saving, self.saving = self.saving, None
         self.busy = False
+        if saving is not None and self.question is not None:
+            # The engine raises before it keeps anything: the question on screen is still open.
+            what = {"undo": "The undo was NOT saved: your last answer stays recorded.",
+                    "finish": "Finishing was NOT saved: the session stays open."}.get(
+                saving, f"Your {saving} was NOT saved, so it is not recorded: answer again.")
+            self._show_question_keys(self.question)
+            self._stopping_line(f"[b]Could not save.[/b] {what}\n{escape(message.error)}",
+                                failed=True)
+        else:
+            # Saved, but choosing the next question failed: the old question is answered.
+            self.question = None
+            self.query_one("#question-panel").border_subtitle = "no question open"
+            self._stopping_line("[b]Could not choose the next question.[/b] Every answer given "
+                                f"is saved; press q and resume with --session.\n{escape(message.error)}",
+                                failed=True)
+        self._show_status()
         self.notify(message.error, title="Could not continue", severity="error", timeout=10)
 
     # ---- helpers -----------------------------------------------------------------------
 
-    def _set_busy(self, text: str) -> None:
+    def _set_busy(self, text: str, *, saving: str | None = None) -> None:
         # Words, not a spinner or a tint: an animation would take the CPU from the learner's
         # worker, and restyling the panel twice per answer cost ~10 ms of the latency.
         self.busy = True
+        if saving is not None:
+            self.saving = saving
+        self.busy_text = text
         self.query_one("#question-panel").border_subtitle = text
-        self.query_one(StoppingPanel).clear(text)
+        self._stopping_line(text)
+
+    def _not_taken(self, given: str) -> None:
+        """A key (or click) came while busy: it is dropped, and the screen says so."""
+        self._stopping_line(f"{self.busy_text}\n[b]Busy[/b]: {given} not taken — "
+                            "wait for the next question.")
+
+    def _stopping_line(self, text: str, *, failed: bool = False) -> None:
+        """The one place that writes a plain line into the stopping panel (besides `show`)."""
+        panel = self.query_one(StoppingPanel)
+        panel.clear(Text.from_markup(text))
+        panel.set_class(failed, "failed")
+
+    def _show_question_keys(self, question: Any) -> None:
+        self.query_one("#question-panel").border_subtitle = (
+            "1 = A   2 = B" + ("   = About equal" if question.weak else ""))
 
     def _show_status(self) -> None:
         """One line, most important first: the viewer's address survives a narrow terminal."""

@@ -5,18 +5,40 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from rich.markup import escape
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.widgets import Footer, Static
 
-from easyq_tui.tui.screens.question import answer_history, question_layout
+from easyq_tui.tui.screens.question import answer_history, question_layout, show_network_warning
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory
 
 if TYPE_CHECKING:
     from easyq_tui.tui.app import EasyqApp
+
+REPLAY_HELP = """\
+[b]Replay[/b]: the answered questions of a session, one at a time, read-only.
+Nothing here changes the session file; to keep answering, use
+easyq run --session FILE.
+
+  [b]←[/b] [b]→[/b]    previous / next answered question
+  [b]Home[/b] [b]End[/b] first / last
+  [b]r[/b]      play both trajectories again in the viewer
+  [b]q[/b]      quit
+  [b]?[/b]      this help
+
+Each question shows the two options' features, the answer given and how
+long it took, what the robot predicted (its chance of each answer) and the
+expected information of the question (bits). "Belief after this answer"
+is the robot's estimate of each feature's weight once that answer was
+learned; "moved" is the change that answer made.
+
+Press escape or ? to close."""
+
+NO_ANSWERS = "This session has no answers yet"
 
 ANSWER_WORDS = {"A": f"[{COLOR_A}]A[/]", "B": f"[{COLOR_B}]B[/]", "equal": "About equal"}
 
@@ -69,10 +91,9 @@ class ReplayScreen(Screen[None]):
         self.query_one("#belief").border_title = "Belief after this answer"
         self.query_one("#history").border_title = "Bits per question"
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
+        self.watch(self.app, "network_warning", lambda w: show_network_warning(self, w))
         if not self.session.records:
-            self.query_one("#status", Static).update(
-                f"{self.session.path}: no answered questions to replay."
-            )
+            self._show_empty()
             return
         self._show(0)
 
@@ -93,7 +114,19 @@ class ReplayScreen(Screen[None]):
     def action_help(self) -> None:
         from easyq_tui.tui.screens.help import HelpScreen
 
-        self.app.push_screen(HelpScreen())
+        self.app.push_screen(HelpScreen(REPLAY_HELP))
+
+    def _show_empty(self) -> None:
+        """No answers: one message instead of empty boxes."""
+        panel = self.query_one("#question-panel")
+        panel.border_title = NO_ANSWERS
+        self.query_one(FeatureTable).display = False
+        self.query_one("#lower").display = False
+        self.query_one("#prediction", Static).update(
+            f"{NO_ANSWERS}: nothing to replay. Answer questions with\n"
+            f"easyq run --session {escape(str(self.session.path))}\nthen replay it. (q quits.)"
+        )
+        self._show_status()
 
     def _show(self, k: int) -> None:
         """Display record `k`: a lookup of stored data, nothing recomputed."""
@@ -116,7 +149,7 @@ class ReplayScreen(Screen[None]):
         n = len(self.session.records)
         url = self.easyq.viewer_url
         parts = [
-            f"[b]Replay[/b] {self.index + 1}/{n}" if n else "[b]Replay[/b]",
+            f"[b]Replay[/b] {self.index + 1}/{n}" if n else f"[b]Replay[/b] ({NO_ANSWERS.lower()})",
             str(self.session.path),
             f"3D view: [u]{url}[/u]" if url else "no 3D view",
         ]

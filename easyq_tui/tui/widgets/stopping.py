@@ -6,6 +6,19 @@ from rich.text import Text
 from textual.widgets import Static
 
 
+def signed_bits(value: float) -> str:
+    """A margin in bits with its sign; never a signed zero ("+0.00", "-0.00").
+
+    Rounding to 0.01 made a margin of +0.003 read "+0.00" beside "Worth asking" and −0.003
+    read "−0.00" beside "No longer worth asking"; small margins keep one significant digit.
+    """
+    if value == 0:
+        return "0.00"
+    size = abs(value)
+    text = f"{size:.2f}" if size >= 0.005 else f"{size:.1g}" if size >= 1e-4 else "<0.0001"
+    return ("+" if value > 0 else "-") + text
+
+
 def stopping_text(info_gain: float, cost: float, stop_value: float, worth: bool) -> Text:
     """The stopping verdict in plain words.
 
@@ -21,11 +34,11 @@ def stopping_text(info_gain: float, cost: float, stop_value: float, worth: bool)
     if worth:
         return Text.assemble(
             ("Worth asking. ", "bold"),
-            f"The best question gains {stop_value:+.2f} bits over its cost of {cost:.2f} bits.",
+            f"The best question gains {signed_bits(stop_value)} bits over its cost of {cost:.2f} bits.",
         )
     return Text.assemble(
         ("No longer worth asking. ", "bold"),
-        f"The best question gains {stop_value:+.2f} bits after its cost of {cost:.2f}. "
+        f"The best question gains {signed_bits(stop_value)} bits after its cost of {cost:.2f}. "
         "Press s to finish, or keep answering if you like.",
     )
 
