@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import threading
+
+import pytest
 
 from easyq_tui.engine import LoopSession
 from easyq_tui.tui.app import make_app
@@ -13,8 +16,11 @@ from easyq_tui.tui.screens.question import (
     STOP_REASON_PERSON,
     QuestionScreen,
 )
-from easyq_tui.tui.screens.replay import ReplayScreen
-from tests.tui.helpers import footer_keys, settle, text_of
+from easyq_tui.tui.screens.help import HelpScreen
+from easyq_tui.tui.screens.replay import NO_ANSWERS, ReplayScreen
+from easyq_tui.tui.widgets.stopping import stopping_text
+from easyq_tui.viewer import Viewer
+from tests.tui.helpers import footer_keys, screen_text, settle, text_of
 
 SIZE = (100, 30)
 
@@ -23,6 +29,22 @@ def saved_answers(session: LoopSession) -> list[str]:
     """The answers in the session file on disk (not the object in memory)."""
     doc = json.loads(session.path.read_text())
     return [q["answer"] for q in doc["queries"]]
+
+
+async def answer(pilot, *keys: str) -> None:
+    """Press each key once the screen has settled (keys pressed while busy are not taken)."""
+    for key in keys:
+        await pilot.press(key)
+        await settle(pilot)
+
+
+def toasts(pilot) -> str:
+    """The text of the notifications on screen, in one line."""
+    lines = screen_text(pilot).split("\n")
+    shown = [line[toast.region.x : toast.region.right].strip(" ▌")
+             for toast in pilot.app.screen.query("Toast")
+             for line in lines[toast.region.y : toast.region.bottom]]
+    return " ".join(" ".join(shown).split())
 
 
 def shown_pair(pilot) -> tuple[int, int]:
@@ -74,15 +96,19 @@ async def test_weak_session_answers_undo_and_finish(new_session) -> None:
 async def test_strict_session_refuses_about_equal(new_session) -> None:
     session = new_session(query_type="strict")
     app = make_app(session)
-    async with app.run_test(size=SIZE) as pilot:
+    async with app.run_test(size=SIZE, notifications=True) as pilot:
         await settle(pilot)
         keys = footer_keys(pilot)
         assert "About equal" not in keys and keys["A"] and keys["B"]
         for key in ("equals_sign", "0"):
             await pilot.press(key)
             await settle(pilot)
+            # Not silently ignored: the screen says why the key did nothing.
+            assert "About Equal is not offered in strict questions" in toasts(pilot)
+            app.clear_notifications()
+            await pilot.pause()
         assert saved_answers(session) == []
-        await pilot.press("2", "1")
+        await answer(pilot, "2", "1")
         await settle(pilot)
         assert saved_answers(session) == ["B", "A"]
         assert "About equal" not in text_of(pilot, "#prediction")
@@ -98,10 +124,14 @@ async def test_other_keys_and_keys_while_busy_are_ignored(new_session) -> None:
         await settle(pilot)
         assert saved_answers(session) == []
         assert isinstance(app.screen, QuestionScreen)
-        # While a question is being computed, answer keys do nothing.
-        app.screen.busy = True
-        await pilot.press("1", "2", "u", "s")
-        await settle(pilot)
+        # While a question is being computed, answer keys are not taken, and the screen says so.
+        app.screen._set_busy("Choosing the next question…")
+        for key, shown in (("1", "1"), ("2", "2"), ("equals_sign", "="), ("u", "u"), ("s", "s")):
+            await pilot.press(key)
+            await settle(pilot)
+            stopping = text_of(pilot, "#stopping")
+            assert "Choosing the next question" in stopping
+            assert f"your key {shown} was not taken" in stopping, stopping
         assert saved_answers(session) == [] and isinstance(app.screen, QuestionScreen)
 
 
@@ -110,7 +140,7 @@ async def test_quit_saves_and_resume_asks_the_same_question(new_session) -> None
     app = make_app(session)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
-        await pilot.press("1", "2")
+        await answer(pilot, "1", "2")
         await settle(pilot)
         on_screen = shown_pair(pilot)
         await pilot.press("q")
@@ -143,7 +173,7 @@ async def test_a_finished_session_resumes_on_the_finish_screen(new_session) -> N
     app = make_app(session)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
-        await pilot.press("2", "s")
+        await answer(pilot, "2", "s")
         await settle(pilot)
     before = session.path.read_bytes()
     app = make_app(LoopSession.open(session.path))
@@ -161,7 +191,7 @@ async def test_the_last_question_of_a_capped_session_ends_on_the_finish_screen(n
     app = make_app(session)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
-        await pilot.press("1", "2")
+        await answer(pilot, "1", "2")
         await settle(pilot)
         assert isinstance(app.screen, FinishScreen)
         assert STOP_REASON_ALL_ASKED in text_of(pilot, "#finish-summary")
@@ -190,7 +220,7 @@ async def test_replay_steps_through_the_answers_read_only(new_session) -> None:
     app = make_app(session)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
-        await pilot.press("1", "equals_sign", "2")
+        await answer(pilot, "1", "equals_sign", "2")
         await settle(pilot)
     before = session.path.read_bytes()
     replayed = LoopSession.open(session.path, read_only=True)
@@ -245,3 +275,127 @@ async def test_volume_and_random_sessions_ask_and_record(new_session) -> None:
             await settle(pilot)
             assert app.screen.question.number == 2
         assert saved_answers(session) == ["B"]
+
+
+async def test_a_failed_save_says_the_answer_was_not_recorded(new_session) -> None:
+    session = new_session()
+    app = make_app(session)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        first = shown_pair(pilot)
+        # A real failing save: the session file's path is now a folder, so the atomic
+        # replace of the file fails (chmod would not stop root).
+        session.path.unlink()
+        session.path.mkdir()
+        await pilot.press("2")
+        await settle(pilot)
+        shown = text_of(pilot, "#stopping") + app.screen.query_one("#question-panel").border_subtitle
+        assert "NOT saved" in shown and "not recorded" in shown, shown
+        assert "Recorded" not in shown and "Saved B" not in shown and "Choosing" not in shown
+        assert "0 saved" in text_of(pilot, "#status")
+        assert session.records == [] and shown_pair(pilot) == first
+        # Once the folder is gone again, the same question takes the answer.
+        session.path.rmdir()
+        await pilot.press("2")
+        await settle(pilot)
+        assert saved_answers(session) == ["B"] and app.screen.question.number == 2
+        assert "NOT saved" not in text_of(pilot, "#stopping")
+
+
+@pytest.mark.parametrize("margin", [0.003, -0.003, 0.0004, -0.0004, 1e-9, -1e-9, 0.0, 0.004999])
+def test_the_stopping_margin_has_no_signed_zero_and_its_sign_is_the_verdict(margin) -> None:
+    worth = margin >= 0  # Theorem 3 (engine): worth asking iff r* >= 0
+    text = stopping_text(0.2, 0.1, margin, worth).plain
+    assert text.startswith("Worth asking" if worth else "No longer worth asking")
+    number = text.split("gains ")[1].split(" bits")[0]
+    assert number not in ("+0.00", "-0.00", "−0.00"), text
+    if margin > 0:
+        assert number.startswith("+"), text
+    elif margin < 0:
+        assert number.startswith("-"), text
+    else:
+        assert number == "0.00", text
+
+
+async def test_replay_has_its_own_help(new_session) -> None:
+    session = new_session()
+    app = make_app(session)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await pilot.press("1")
+        await settle(pilot)
+    app = make_app(LoopSession.open(session.path, read_only=True), replay=True)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert isinstance(app.screen, HelpScreen)
+        shown = text_of(pilot, "#help-text")
+        assert "Replay" in shown and "previous / next" in shown and "read-only" in shown
+        assert "A is better" not in shown and "undo" not in shown  # the run mode's keys
+
+
+async def test_replaying_a_session_without_answers_says_so(new_session) -> None:
+    session = new_session()
+    app = make_app(LoopSession.open(session.path, read_only=True), replay=True)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = app.screen
+        assert isinstance(screen, ReplayScreen)
+        shown = screen_text(pilot)
+        assert NO_ANSWERS in shown and "no answers yet" in text_of(pilot, "#status")
+        assert NO_ANSWERS in screen.query_one("#question-panel").border_title
+        # No empty boxes: the feature table and the belief/history panels are not drawn.
+        for selector in ("#features", "#lower"):
+            assert not screen.query_one(selector).display, selector
+        await pilot.press("right", "end")  # nothing to step to; no error
+        await settle(pilot)
+        assert not app.errors if hasattr(app, "errors") else True
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", "127.0.0.1"])
+async def test_the_header_warns_when_the_viewer_is_visible_on_the_network(new_session, host) -> None:
+    session = new_session()
+    viewer = Viewer(session.scene, host=host, port=0)
+    app = make_app(session, viewer=viewer)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        for _ in range(400):
+            if app.viewer_url is not None:
+                break
+            await pilot.pause(0.025)
+        assert app.viewer_url == viewer.url  # the URL exactly as the viewer gives it
+        await pilot.pause()
+        assert viewer.url in text_of(pilot, "#status").replace("…", "") or \
+            text_of(pilot, "#status").startswith("easyq")
+        warning = app.screen.query_one("#network")
+        if host == "0.0.0.0":
+            assert warning.display
+            shown = text_of(pilot, "#network")
+            assert "Visible on the network" in shown and f"0.0.0.0:{viewer.port}" in shown
+            await pilot.press("1")  # it stays on the next question
+            await settle(pilot)
+            assert app.screen.query_one("#network").display
+            assert "Visible on the network" in text_of(pilot, "#network")
+        else:
+            assert not warning.display
+
+
+async def test_quit_does_not_wait_for_a_long_search(sessions_dir) -> None:
+    from easyq_tui.engine import SessionConfig
+
+    # 3000 trajectories: the first question is a search over 4.5 million pairs, seconds here.
+    session = LoopSession.create(SessionConfig(scene="lds", pool_size=3000, seed=0),
+                                 sessions_dir / "big.json")
+    app = make_app(session)
+    async with app.run_test(size=SIZE) as pilot:
+        for _ in range(100):
+            if any(t.name == "easyq-search" for t in threading.enumerate()):
+                break
+            await pilot.pause(0.01)
+        await pilot.press("q")
+        await pilot.pause()
+    # The app has exited while the search is still running: q did not wait for it.
+    assert app.return_code == 0
+    assert any(t.name == "easyq-search" and t.is_alive() for t in threading.enumerate())
+    assert session._question is None  # no question was ever shown or asked
