@@ -1,0 +1,53 @@
+"""SIGTERM / SIGHUP to the installed `easyq run` in a real terminal (tmux): the terminal comes back.
+
+The default action of both signals killed the process inside the app's alternate screen, with
+the terminal left in raw mode (issue 14.10).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+from tests.tui.test_terminal import TINY_FLAGS, Terminal, answers_on_disk, easyq_command, terminal
+
+pytestmark = [pytest.mark.tmux, pytest.mark.slow]
+__all__ = ["terminal"]  # the fixture, imported for this module's tests
+
+
+def easyq_pid(term: Terminal) -> int:
+    """The easyq process under the pane's shell (`env` execs into it)."""
+    shell = term.pid()
+    for _ in range(100):
+        done = subprocess.run(["pgrep", "-P", str(shell)], capture_output=True, text=True)
+        if done.stdout.strip():
+            return int(done.stdout.split()[0])
+        time.sleep(0.05)
+    raise AssertionError("no easyq process under the pane's shell")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_quits_and_restores_the_terminal(terminal: Terminal, easyq_env, sessions_dir,
+                                                  sig) -> None:
+    path = sessions_dir / "signalled.json"
+    command = easyq_command(easyq_env, "run", *TINY_FLAGS, "--session", str(path))
+    # After easyq: its exit code, and whether the terminal is back in canonical (cooked) mode.
+    terminal.start(f"{command}; echo easyq exited $?; stty -a | grep -o -- '-*icanon'; sleep 60")
+    terminal.wait_question(1)
+    terminal.keys("2")
+    terminal.wait_question(2)
+    assert terminal.tmux("display-message", "-p", "-t", "easyq", "#{alternate_on}").strip() == "1"
+    os.kill(easyq_pid(terminal), sig)
+    code = int(terminal.wait_for(r"easyq exited (\d+)").group(1))
+    assert code == 128 + sig
+    screen = terminal.wait_for(r"(?m)^-?icanon$").string
+    assert re.search(r"(?m)^icanon$", screen), screen  # not "-icanon": cooked mode again
+    assert terminal.tmux("display-message", "-p", "-t", "easyq", "#{alternate_on}").strip() == "0"
+    assert "Question 2" not in screen  # the app's frame is gone with its alternate screen
+    assert "1 answer saved in" in screen
+    assert answers_on_disk(path) == ["B"]
