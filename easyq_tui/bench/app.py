@@ -1,5 +1,9 @@
 """Benchmark of the interactive session (issue 4): keypress -> next question on screen.
 
+Two measurements. `terminal_latency` (what a person sees): the installed `easyq run` in a
+real terminal (tmux), a key sent and the screen polled until the next question's number is
+on it, plus a breakdown timed inside the process. The headless one below, under Pilot:
+
 The app runs headless under Textual's Pilot on the default scene and pool (1000 trajectories).
 Each answer key is timed from the press to the refresh that drew the next question (the
 posterior update, the choice of the next pair and the redraw). The baseline is measured in
@@ -101,7 +105,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     """Measure the keypress-to-next-question latency of `easyq run` at the default pool.
 
     Args:
-        quick: 4 answers instead of 12, and no run with the viewer.
+        quick: 4 answers instead of 12, no run with the viewer and none in a real terminal.
 
     Returns:
         A JSON-able dict: app and engine-only medians / p90 (ms), their ratio, the UI overhead,
@@ -148,4 +152,224 @@ def run(quick: bool = False) -> dict[str, Any]:
         "answers_saved": saved,
         "target_ms": TARGET_MS,
         "target_met": ui["median_ms"] <= TARGET_MS,
+        # The headless numbers above miss the terminal; this is what a person sees.
+        "real_terminal": None if quick else terminal_latency(),
     }
+
+
+# ---- the real terminal: the installed `easyq run` in tmux, the screen polled ----------------
+
+TERMINAL_SIZE = (100, 30)
+TERMINAL_ANSWERS = 30
+TMUX_KEYS = ("1", "2", "=")
+POLL_S = 0.005
+"""Seconds between two `capture-pane` polls (each poll is one short tmux client process)."""
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class _Tmux:
+    """A private tmux server (its own socket) running one command in one pane."""
+
+    def __init__(self, folder: Path) -> None:
+        self.socket = str(folder / "tmux.sock")
+
+    def __call__(self, *args: str) -> str:
+        import subprocess
+
+        done = subprocess.run(["tmux", "-S", self.socket, *args], capture_output=True,
+                              text=True, timeout=60)
+        return done.stdout
+
+    def screen(self) -> str:
+        return self("capture-pane", "-p", "-t", "bench")
+
+    def wait_for(self, text: str, timeout: float) -> float:
+        """Poll the screen until `text` is on it; the time it was first seen (perf_counter)."""
+        deadline = time.perf_counter() + timeout
+        while time.perf_counter() < deadline:
+            if text in self.screen():
+                return time.perf_counter()
+            time.sleep(POLL_S)
+        raise TimeoutError(f"never saw {text!r} on the screen:\n{self.screen()}")
+
+    def close(self) -> None:
+        self("kill-server")
+
+
+def _terminal_session(folder: Path, answers: int, argv: list[str], env: dict[str, str]) -> list[float]:
+    """Run `argv` in tmux; send `answers` + 1 keys; each key's latency (s) after the warm-up one."""
+    import shlex
+
+    tmux = _Tmux(folder)
+    settings = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
+    command = f"env {settings} " + " ".join(shlex.quote(a) for a in argv)
+    tmux("-f", "/dev/null", "new-session", "-d", "-s", "bench", "-x", str(TERMINAL_SIZE[0]),
+         "-y", str(TERMINAL_SIZE[1]), command + "; sleep 30")
+    try:
+        tmux.wait_for("Question 1 —", timeout=900)
+        latencies = []
+        for k in range(answers + 1):
+            time.sleep(0.3)  # a person reads; the app is idle when the key comes
+            t0 = time.perf_counter()
+            tmux("send-keys", "-t", "bench", TMUX_KEYS[k % len(TMUX_KEYS)])
+            t1 = tmux.wait_for(f"Question {k + 2} —", timeout=120)
+            if k > 0:  # the first answer warms the kernels and caches up
+                latencies.append(t1 - t0)
+        tmux("send-keys", "-t", "bench", "q")
+        tmux.wait_for("saved in", timeout=60)
+        return latencies
+    finally:
+        tmux.close()
+
+
+def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:
+    """Keypress -> next question on a real terminal's screen, and where the time goes.
+
+    Two runs of `easyq run` in tmux (Driver, pool 1000, weak questions, 3D viewer on, a free
+    port): the installed command itself, timed from `send-keys` to the first `capture-pane`
+    that shows the next question's number; then the same command under `_instrumented_child`,
+    which times the posterior update, the search, the stop value, the save and the display
+    inside the process (wrapping library functions from outside; no hooks in the product).
+
+    Args:
+        answers: Timed answers per run (after one warm-up answer).
+
+    Returns:
+        A JSON-able dict (ms): `installed` latency stats, the `instrumented` run's latency stats
+        and `breakdown` medians, the poll interval and the load average before and after.
+    """
+    import os
+    import shutil
+    import sys
+
+    from easyq_tui.pool import load_pool
+    from easyq_tui.scenes import DEFAULT_SCENE
+
+    easyq, tmux = shutil.which("easyq"), shutil.which("tmux")
+    if easyq is None or tmux is None:
+        return {"skipped": "needs the installed easyq command and tmux"}
+    load_pool(DEFAULT_SCENE, 1000, 0)  # the runs load it from the cache
+    load_before = os.getloadavg()
+    names = ("EASYQ_CACHE_DIR", "PYTHONPATH", "MUJOCO_GL")
+    env = {n: os.environ[n] for n in names if n in os.environ}
+    flags = ["--scene", DEFAULT_SCENE, "--pool", "1000", "--seed", "0", "--weak"]
+    out: dict[str, Any] = {"scene": DEFAULT_SCENE, "pool": 1000, "query_type": "weak",
+                           "viewer": True, "terminal": f"tmux {TERMINAL_SIZE[0]}x{TERMINAL_SIZE[1]}",
+                           "poll_interval_ms": POLL_S * 1e3, "answers_timed": answers}
+    with tempfile.TemporaryDirectory(prefix="easyq-bench-term-") as name:
+        folder = Path(name)
+        run_env = {**env, "EASYQ_SESSIONS_DIR": str(folder)}
+        argv = [easyq, "run", *flags, "--port", str(_free_port()),
+                "--session", str(folder / "installed.json")]
+        out["installed"] = _stats(_terminal_session(folder, answers, argv, run_env))
+        timings = folder / "timings.json"
+        argv = [sys.executable, "-m", "easyq_tui.bench.app", str(timings), "run", *flags,
+                "--port", str(_free_port()), "--session", str(folder / "instrumented.json")]
+        out["instrumented"] = _stats(_terminal_session(folder, answers, argv, run_env))
+        out["breakdown"] = _breakdown(timings, answers)
+    out["load_average_before"] = [round(x, 2) for x in load_before]
+    out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
+    return out
+
+
+def _breakdown(path: Path, answers: int) -> dict[str, Any]:
+    """Medians (ms) of each step of the last `answers` answers, from the child's event log.
+
+    Each timed answer makes one event of each kind (the first question, the session's
+    creation and the warm-up answer come before them), so the last `answers` are theirs.
+    """
+    import json
+
+    events = json.loads(path.read_text())
+    by_kind: dict[str, list[float]] = {}
+    for kind, start, end in events:
+        by_kind.setdefault(kind, []).append(end - start)
+    out: dict[str, Any] = {kind: {"median_ms": float(np.median(np.asarray(v[-answers:]) * 1e3)),
+                                  "n": len(v[-answers:])}
+                           for kind, v in sorted(by_kind.items())}
+    if "stop_value" not in out:
+        out["stop_value"] = "no search: with information gain and a constant cost it is the " \
+                            "chosen question's value minus epsilon"
+    return out
+
+
+def _instrumented_child(timings: str, argv: list[str]) -> int:
+    """`easyq <argv>` with the learner's steps timed from outside; events written at exit.
+
+    Events are (kind, start, end) in perf_counter seconds: "posterior_update"
+    (`posterior.sample_posterior`), "save" (`session.save`), "search" and "stop_value"
+    (`acquisition.best_pair`; the stop value is the call with a cost), "key_to_worker"
+    (the answer key's action to the worker's start), "display" (the `QuestionReady`
+    message created to the refresh that drew its question).
+    """
+    import atexit
+    import functools
+    import json
+
+    from easyq_tui import acquisition, cli, posterior
+    from easyq_tui import session as store
+    from easyq_tui.tui import app as app_mod
+    from easyq_tui.tui import messages
+    from easyq_tui.tui.screens import question as question_mod
+
+    events: list[tuple[str, float, float]] = []
+    marks: dict[str, float] = {}
+
+    def timed(kind: Callable[..., str], fn: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                events.append((kind(*args, **kwargs), t0, time.perf_counter()))
+        return wrapper
+
+    posterior.sample_posterior = timed(lambda *a, **k: "posterior_update", posterior.sample_posterior)
+    store.save = timed(lambda *a, **k: "save", store.save)
+    acquisition.best_pair = timed(lambda *a, **k: "stop_value" if k.get("cost") is not None
+                                  else "search", acquisition.best_pair)
+
+    screen = question_mod.QuestionScreen
+    answer_action, record_answer = screen.action_answer, screen.record_answer
+
+    def action_answer(self: Any, answer: str) -> None:
+        marks["key"] = time.perf_counter()
+        answer_action(self, answer)
+
+    def record(self: Any, answer: str, seconds: float) -> Any:
+        if "key" in marks:
+            events.append(("key_to_worker", marks.pop("key"), time.perf_counter()))
+        return record_answer(self, answer, seconds)
+
+    screen.action_answer, screen.record_answer = action_answer, record  # type: ignore[method-assign]
+    ready_init = messages.QuestionReady.__init__
+
+    def init(self: Any, *args: Any, **kwargs: Any) -> None:
+        marks["ready"] = time.perf_counter()
+        ready_init(self, *args, **kwargs)
+
+    messages.QuestionReady.__init__ = init  # type: ignore[method-assign]
+    drawn = app_mod.EasyqApp.question_drawn
+
+    def question_drawn(self: Any, number: int) -> None:
+        if "ready" in marks:
+            events.append(("display", marks.pop("ready"), time.perf_counter()))
+        drawn(self, number)
+
+    app_mod.EasyqApp.question_drawn = question_drawn  # type: ignore[method-assign]
+    atexit.register(lambda: Path(timings).write_text(json.dumps(events)))
+    return cli.main(argv)
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(_instrumented_child(sys.argv[1], sys.argv[2:]))
