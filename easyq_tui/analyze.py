@@ -440,6 +440,7 @@ _COLORS = {"volume": "#c44e52", "information": "#4c72b0"}
 
 def _grouped(ax: Any, results: Sequence[SceneResult], values: dict[str, list[Summary]], tests,
              ylabel: str) -> None:
+    from easyq_tui.figures import scene_title
     x = np.arange(len(results))
     for k, m in enumerate(STUDY_METHODS):
         means = [s.mean for s in values[m]]
@@ -451,7 +452,7 @@ def _grouped(ax: Any, results: Sequence[SceneResult], values: dict[str, list[Sum
     for i, t in enumerate(tests):
         if _star(t):
             ax.text(x[i], top * 1.04, _star(t), ha="center", fontsize=14)
-    ax.set_xticks(x, [r.scene.capitalize() for r in results])
+    ax.set_xticks(x, [scene_title(r.scene) for r in results])
     ax.set_ylabel(ylabel)
     ax.set_ylim(0, top * 1.3)
     ax.legend(loc="upper right", ncol=2, fontsize=8)
@@ -470,6 +471,8 @@ def _draw_cannot_tell(ax: Any, results: Sequence[SceneResult]) -> None:
 
 
 def _draw_preference(ax: Any, results: Sequence[SceneResult]) -> None:
+    from easyq_tui.figures import scene_title
+
     x = np.arange(len(results))
     means = [r.preference.mean for r in results]
     stds = [0 if not math.isfinite(r.preference.std) else r.preference.std for r in results]
@@ -479,7 +482,7 @@ def _draw_preference(ax: Any, results: Sequence[SceneResult]) -> None:
     for i, r in enumerate(results):
         if _star(r.preference_test):
             ax.text(x[i], 7.2, _star(r.preference_test), ha="center", fontsize=14)
-    ax.set_xticks(x, [r.scene.capitalize() for r in results])
+    ax.set_xticks(x, [scene_title(r.scene) for r in results])
     ax.set_ylim(1, 7.9)
     ax.set_ylabel("prefers: 1 = volume removal, 7 = information gain")
 

@@ -23,6 +23,15 @@ VARIANT_COLORS = {("strict", ""): "tab:green", ("weak", "known"): "tab:blue",
                   ("weak", "learn"): "tab:purple"}
 
 
+SCENE_TITLES = {"lds": "LDS", "driver": "Driver", "tosser": "Tosser", "fetch": "Fetch"}
+"""How the figures name each scene (the paper's spelling: an acronym stays upper case)."""
+
+
+def scene_title(scene: str) -> str:
+    """A scene's name as figures print it: "LDS", "Driver", ...; unknown names capitalised."""
+    return SCENE_TITLES.get(scene, scene.capitalize())
+
+
 def _scenes(runs: Sequence[dict]) -> list[str]:
     seen: list[str] = []
     for r in runs:
@@ -73,7 +82,7 @@ def alignment_figure(runs: Sequence[dict], path: str | Path, *, title: str = "",
             ax.plot(x, mean, STYLES.get((key[2], key[3]), "-"), color=color,
                     label=condition_label(key))
             ax.fill_between(x, mean - se, mean + se, color=color, alpha=0.2, lw=0)
-        ax.set_title(scene)
+        ax.set_title(scene_title(scene))
         ax.set_xlabel("question number")
         ax.set_ylim(top=1.0)
         ax.grid(alpha=0.3)
@@ -110,7 +119,7 @@ def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
             x = np.arange(1, w.shape[1] + 1)
             ax.plot(x, w.mean(axis=0), STYLES.get((key[2], key[3]), "-"), color=COLORS.get(key[1], "k"),
                     label=f"{condition_label(key)}: {w.sum(axis=1).mean():.1f} wrong, {eq:.1f} AE")
-        ax.set_title(scene)
+        ax.set_title(scene_title(scene))
         ax.set_xlabel("question number")
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
@@ -143,7 +152,7 @@ def stopping_figure(results: dict[tuple[str, str], dict], path: str | Path) -> P
         top.plot(x, mean, color="tab:blue")
         top.axvline(np.mean(res["asked"]), color="tab:orange", ls="--", label="mean stop")
         top.axvline(int(mean.argmax()), color="tab:green", ls=":", label="best (mean curve)")
-        top.set_title(f"{key[0]}, {key[1]}", fontsize=9)
+        top.set_title(f"{scene_title(key[0])}, {key[1]}", fontsize=9)
         top.set_xlabel("queries asked")
         top.grid(alpha=0.3)
         bins = np.arange(reward.shape[1] + 1) - 0.5

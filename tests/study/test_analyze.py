@@ -167,3 +167,25 @@ def test_no_usable_sessions_is_one_line_exit_2(tmp_path: Path) -> None:
                           capture_output=True, text=True, cwd=tmp_path)
     _one_line_error(proc.returncode, proc.stderr, "no usable study sessions")
     assert proc.stdout == ""
+
+
+def test_figures_name_the_scenes_as_the_paper_does(tmp_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from easyq_tui.figures import scene_title
+
+    rng = np.random.default_rng(5)
+    for scene in ("lds", "driver", "tosser", "fetch"):
+        write_cohort(tmp_path, scene=scene, n_participants=2, rng=rng, questions=4, **EFFECT)
+    results = analyze.analyse(analyze.collect([tmp_path])[0])
+    expected = ["Driver", "Fetch", "LDS", "Tosser"]  # sorted by scene name
+    for draw in (analyze._draw_easy, analyze._draw_cannot_tell, analyze._draw_preference):
+        fig, ax = plt.subplots()
+        draw(ax, results)
+        assert [t.get_text() for t in ax.get_xticklabels()] == expected
+        plt.close(fig)
+    assert [scene_title(s) for s in ("lds", "driver", "tosser", "fetch")] == [
+        "LDS", "Driver", "Tosser", "Fetch"]
