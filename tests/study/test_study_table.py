@@ -24,10 +24,11 @@ def _session(path: Path):
     return open_or_create(args)
 
 
-async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
+async def _until(pilot, condition, what: str, patience: float = 120.0,
+                 errors: bool = False) -> None:
     deadline = time.monotonic() + patience
     while time.monotonic() < deadline:
-        assert not pilot.app.errors, pilot.app.errors
+        assert errors or not pilot.app.errors, pilot.app.errors
         if condition():
             return
         await pilot.pause(0.02)
@@ -65,3 +66,25 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
                      "the final pair")
         await pilot.pause()
         assert len(table_rows(pilot, names)) == len(names), text_of(pilot, "#features")
+
+
+async def test_a_failed_save_and_a_key_while_busy_are_said_on_the_study_screen(
+        tmp_path: Path) -> None:
+    session = _session(tmp_path / "p10.json")
+    app = StudyApp(session, ranking=False, debounce=0.0, final_evaluations=20)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
+                     and app.screen.phase == "answer", "question 1")
+        session.path.unlink()
+        session.path.mkdir()  # the atomic replace of the file now fails (root ignores chmod)
+        await pilot.press("1")
+        await _until(pilot, lambda: bool(app.errors), "the failed save", errors=True)
+        await _until(pilot, lambda: app.screen.phase == "answer", "the question open again",
+                     errors=True)
+        items = text_of(pilot, "#items")
+        assert "NOT saved" in items and "not recorded" in items, items
+        assert not session.records
+        session.path.rmdir()
+        app.screen._busy("Saved. Choosing the next question…")
+        await pilot.press("3")
+        assert "your key 3 was not taken" in text_of(pilot, "#items")
