@@ -11,12 +11,12 @@ from easyq_tui.engine import LoopSession
 from easyq_tui.tui.app import make_app
 from easyq_tui.tui.messages import AnswerGiven
 from easyq_tui.tui.screens.finish import FinishScreen
+from easyq_tui.tui.screens.help import HelpScreen
 from easyq_tui.tui.screens.question import (
     STOP_REASON_ALL_ASKED,
     STOP_REASON_PERSON,
     QuestionScreen,
 )
-from easyq_tui.tui.screens.help import HelpScreen
 from easyq_tui.tui.screens.replay import NO_ANSWERS, ReplayScreen
 from easyq_tui.tui.widgets.stopping import stopping_text
 from easyq_tui.viewer import Viewer
