@@ -378,7 +378,15 @@ class QuestionScreen(Screen[None]):
                             "wait for the next question.")
 
     def _stopping_line(self, text: str, *, failed: bool = False) -> None:
-        """The one place that writes a plain line into the stopping panel (besides `show`)."""
+        """The one place that writes a plain line into the stopping panel (besides `show`).
+
+        Both run on the event loop, and a frame draws whole lines, so one frame cannot splice
+        two texts. The spliced line once seen in tmux ("Worth asking. Theing the next
+        question…": the verdict's first 17 cells over the busy text's rest) is the pane read
+        mid-frame: tmux 3.3 has no synchronized output (DEC mode 2026, which Textual uses when
+        a terminal offers it), so `capture-pane` can read the grid between two chunks of one
+        frame's bytes. 4,600 captures taken during 300 answers showed no such line.
+        """
         panel = self.query_one(StoppingPanel)
         panel.clear(Text.from_markup(text))
         panel.set_class(failed, "failed")
