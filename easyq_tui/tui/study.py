@@ -37,6 +37,7 @@ from easyq_tui.tui.workers import (
 )
 
 STOP_REASON = "study complete"
+PREPARING = "The robot is now making the best trajectory it can for what it learned…"
 LIKERT_KEYS = tuple(str(k) for k in range(1, 8))
 
 
@@ -498,6 +499,8 @@ class FinalScreen(_StudyScreen):
     def __init__(self, session: Any) -> None:
         super().__init__(session)
         self.ready = False
+        self.preparing = True
+        """True until the final pair is on screen (keys are not taken meanwhile, and it says so)."""
         self.shown_at = time.monotonic()
 
     def compose(self) -> ComposeResult:
@@ -506,9 +509,7 @@ class FinalScreen(_StudyScreen):
     def on_mount(self) -> None:
         self.query_one("#panel").border_title = "One last question"
         self.status("[b]Thank you: every question is answered.[/b]")
-        self.query_one("#items", Static).update(
-            "[dim]The robot is now making the best trajectory it can for what it learned…[/dim]"
-        )
+        self.query_one("#items", Static).update(f"[dim]{PREPARING}[/dim]")
         self.study_app.viewer_status("Preparing the final comparison…")
         self.prepare()
 
@@ -534,8 +535,15 @@ class FinalScreen(_StudyScreen):
         except Exception as exc:  # noqa: BLE001
             self.post_message(StudyFailed(str(exc) or type(exc).__name__))
 
+    def after_failure(self) -> None:
+        self.preparing = False
+        self.query_one("#items", Static).update(
+            "Could not prepare the final comparison: press q (everything answered is saved) "
+            "and resume with --session.")
+
     @on(StudyFinalReady)
     def show_final(self, message: StudyFinalReady) -> None:
+        self.preparing = False
         if message.final is None:
             self.finish()
             return
@@ -549,6 +557,10 @@ class FinalScreen(_StudyScreen):
         self.prompt_now()
 
     def action_rate(self, k: int) -> None:
+        if self.preparing:
+            self.query_one("#items", Static).update(
+                f"[dim]{PREPARING}[/dim]\n[b]Busy[/b]: your key {k} was not taken.")
+            return
         if not self.ready or self.too_soon():
             return
         self.ready = False

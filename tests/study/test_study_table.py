@@ -66,6 +66,11 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
                      "the final pair")
         await pilot.pause()
         assert len(table_rows(pilot, names)) == len(names), text_of(pilot, "#features")
+        # A rating key while the pair is still being prepared is not taken, and it says so.
+        app.screen.preparing = True
+        await pilot.press("5")
+        assert "your key 5 was not taken" in text_of(pilot, "#items")
+        assert app.session.meta["study"]["final"].get("rating") is None
 
 
 async def test_a_failed_save_and_a_key_while_busy_are_said_on_the_study_screen(
