@@ -204,7 +204,9 @@ def network_warning(viewer: Any) -> str | None:
     host = str(getattr(viewer, "host", "127.0.0.1"))
     if host_warning(host) is None:
         return None
-    shown = f"[{host}]" if ":" in host else host or "0.0.0.0"
+    from rich.markup import escape
+
+    shown = escape(f"[{host}]" if ":" in host else host or "0.0.0.0")  # "[fe80::1]" is no tag
     where = " (every address of this machine)" if host in ("", "0.0.0.0", "::") else ""
     return (f"⚠ [b]Visible on the network[/b]: the 3D view listens on {shown}:{viewer.port}"
             f"{where}; anyone who can reach it there can watch and answer this session.")
