@@ -358,7 +358,7 @@ async def test_the_header_warns_when_the_viewer_is_visible_on_the_network(new_se
     session = new_session()
     viewer = Viewer(session.scene, host=host, port=0)
     app = make_app(session, viewer=viewer)
-    async with app.run_test(size=SIZE) as pilot:
+    async with app.run_test(size=(160, 40)) as pilot:  # wide: the whole URL fits the status
         await settle(pilot)
         for _ in range(400):
             if app.viewer_url is not None:
@@ -366,8 +366,7 @@ async def test_the_header_warns_when_the_viewer_is_visible_on_the_network(new_se
             await pilot.pause(0.025)
         assert app.viewer_url == viewer.url  # the URL exactly as the viewer gives it
         await pilot.pause()
-        assert viewer.url in text_of(pilot, "#status").replace("…", "") or \
-            text_of(pilot, "#status").startswith("easyq")
+        assert viewer.url in text_of(pilot, "#status")
         warning = app.screen.query_one("#network")
         if host == "0.0.0.0":
             assert warning.display
