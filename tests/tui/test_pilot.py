@@ -350,7 +350,7 @@ async def test_replaying_a_session_without_answers_says_so(new_session) -> None:
             assert not screen.query_one(selector).display, selector
         await pilot.press("right", "end")  # nothing to step to; no error
         await settle(pilot)
-        assert not app.errors if hasattr(app, "errors") else True
+        assert app.screen is screen and NO_ANSWERS in screen_text(pilot)
 
 
 @pytest.mark.parametrize("host", ["0.0.0.0", "127.0.0.1"])
