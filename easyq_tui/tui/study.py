@@ -29,8 +29,15 @@ from textual.widgets import Footer, Static
 from easyq_tui import study
 from easyq_tui.tui.text import COLOR_A, COLOR_B
 from easyq_tui.tui.widgets import FeatureTable
+from easyq_tui.tui.workers import (
+    Abandoned,
+    install_quit_signals,
+    remove_quit_signals,
+    wait_cancellable,
+)
 
 STOP_REASON = "study complete"
+PREPARING = "The robot is now making the best trajectory it can for what it learned…"
 LIKERT_KEYS = tuple(str(k) for k in range(1, 8))
 
 
@@ -115,6 +122,7 @@ class StudyApp(App[int]):
         """Every failure shown to the participant."""
 
     def on_mount(self) -> None:
+        install_quit_signals(lambda sig: self.exit(128 + sig))
         self.advance()
 
     def advance(self) -> None:
@@ -138,6 +146,7 @@ class StudyApp(App[int]):
         self.exit(0)
 
     def on_unmount(self) -> None:
+        remove_quit_signals()
         if self.viewer is not None:
             self.viewer.set_answer_handler(None)
 
@@ -184,10 +193,26 @@ class _StudyScreen(Screen[None]):
     def too_soon(self) -> bool:
         return time.monotonic() - self.prompted_at < self.study_app.debounce
 
+    def show_table(self, features_a: np.ndarray, features_b: np.ndarray) -> None:
+        """Show the two options' features, and lay the table out again.
+
+        `FeatureTable.show` skips the layout pass (the question screen fixes the table's
+        height for speed). Here the table's height is `auto`, and Textual caches a widget's
+        box model until *that widget* asks for a layout: without this refresh the table kept
+        the one-line height it had while empty, so the first question of a screen (and the
+        final pair, a new screen) showed only the header until the terminal was resized.
+        """
+        table = self.query_one(FeatureTable)
+        table.show(self.names, features_a, features_b)
+        table.refresh(layout=True)
+
     def status(self, text: str) -> None:
         url = self.study_app.viewer_url
         where = f"  ·  3D view: [u]{url}[/u]" if url else ""
-        self.query_one("#status", Static).update(text + where)
+        from easyq_tui.tui.app import network_warning
+
+        warning = network_warning(self.study_app.viewer)
+        self.query_one("#status", Static).update(text + where + (f"\n{warning}" if warning else ""))
 
     @on(StudyFailed)
     def failed(self, message: StudyFailed) -> None:
@@ -287,6 +312,7 @@ class StudyQuestionScreen(_StudyScreen):
     def __init__(self, session: Any) -> None:
         super().__init__(session)
         self.phase = "busy"  # busy | answer | easy | distinguish
+        self.busy_text = ""
         self.question: Any = None
         self.easy: int | None = None
         self.shown_at = time.monotonic()
@@ -307,7 +333,11 @@ class StudyQuestionScreen(_StudyScreen):
 
     # keys ------------------------------------------------------------------------------
     def action_key(self, key: str) -> None:
-        if self.phase == "busy" or self.too_soon():
+        if self.phase == "busy":
+            self.query_one("#items", Static).update(
+                f"[dim]{self.busy_text}[/dim]\n[b]Busy[/b]: your key {key} was not taken.")
+            return
+        if self.too_soon():
             return
         if self.phase == "answer" and key in ("1", "2"):
             self.give_answer("A" if key == "1" else "B", "keyboard")
@@ -321,7 +351,7 @@ class StudyQuestionScreen(_StudyScreen):
         if self.phase != "answer":
             return
         seconds = time.monotonic() - self.shown_at
-        self._busy(f"Recorded {answer}.")
+        self._busy(f"Saving your answer {answer}…")
         self.record_answer(answer, seconds)
 
     def from_viewer(self, answer: str) -> None:
@@ -343,11 +373,13 @@ class StudyQuestionScreen(_StudyScreen):
     def _guarded(self, job: Any) -> None:
         try:
             job()
+        except Abandoned:
+            pass  # quitting: the search is dropped, everything answered is saved
         except Exception as exc:  # noqa: BLE001 - shown to the person; the file is intact
             self.post_message(StudyFailed(str(exc) or type(exc).__name__))
 
     def _post_question(self) -> None:
-        question = self.session.next_question()
+        question = wait_cancellable(self.session.next_question)
         if question is not None and self.study_app.viewer is not None:
             a, b = self.session.rollout(question.i), self.session.rollout(question.j)
             self.study_app.viewer_pair(a, b, f"Question {question.number} of {self.total}",
@@ -386,7 +418,7 @@ class StudyQuestionScreen(_StudyScreen):
             self.study_app.advance()
             return
         self.question = question
-        self.query_one(FeatureTable).show(self.names, question.features_a, question.features_b)
+        self.show_table(question.features_a, question.features_b)
         self.query_one("#panel").border_subtitle = f"[{COLOR_A}]1 = A[/]   [{COLOR_B}]2 = B[/]"
         self.status(f"[b]Question {question.number} of {self.total}[/b]")
         self.query_one("#items", Static).update(
@@ -409,19 +441,22 @@ class StudyQuestionScreen(_StudyScreen):
             self._ask_easy()
         elif self.question is not None and len(self.session.records) == self.question.number - 1:
             self.phase = "answer"  # the question on screen is still the open one: answer again
+            self.query_one("#items", Static).update(
+                "[b]Your answer was NOT saved[/b] (see the message), so it is not recorded.\n"
+                f"Which do you prefer?  Press [{COLOR_A}]1[/] for A or [{COLOR_B}]2[/] for B.")
         else:
             self._busy("Could not continue: press q (everything is saved) and resume with --session.")
 
     # helpers ---------------------------------------------------------------------------
     def _busy(self, text: str) -> None:
         self.phase = "busy"
+        self.busy_text = text
         if self.study_app.viewer is not None:
             self.study_app.viewer.set_answer_handler(None)
         self.query_one("#items", Static).update(f"[dim]{text}[/dim]")
 
     def _show_record(self, record: Any) -> None:
-        self.query_one(FeatureTable).show(self.names, np.asarray(record.features_a),
-                                          np.asarray(record.features_b))
+        self.show_table(np.asarray(record.features_a), np.asarray(record.features_b))
         self.status(f"[b]Question {record.number} of {self.total}[/b]  ·  you chose {record.answer}")
 
     def _ask_easy(self) -> None:
@@ -464,6 +499,8 @@ class FinalScreen(_StudyScreen):
     def __init__(self, session: Any) -> None:
         super().__init__(session)
         self.ready = False
+        self.preparing = True
+        """True until the final pair is on screen (keys are not taken meanwhile, and it says so)."""
         self.shown_at = time.monotonic()
 
     def compose(self) -> ComposeResult:
@@ -472,9 +509,7 @@ class FinalScreen(_StudyScreen):
     def on_mount(self) -> None:
         self.query_one("#panel").border_title = "One last question"
         self.status("[b]Thank you: every question is answered.[/b]")
-        self.query_one("#items", Static).update(
-            "[dim]The robot is now making the best trajectory it can for what it learned…[/dim]"
-        )
+        self.query_one("#items", Static).update(f"[dim]{PREPARING}[/dim]")
         self.study_app.viewer_status("Preparing the final comparison…")
         self.prepare()
 
@@ -487,23 +522,32 @@ class FinalScreen(_StudyScreen):
                                                "is not tractable")
                 self.post_message(StudyFinalReady(None, None, None))
                 return
-            final = study.prepare_final(self.session,
-                                        max_evaluations=self.study_app.final_evaluations)
+            final = wait_cancellable(lambda: study.prepare_final(
+                self.session, max_evaluations=self.study_app.final_evaluations))
             a, b = study.final_controls(final, "A"), study.final_controls(final, "B")
             if self.study_app.viewer is not None:
                 self.study_app.viewer_pair(scene.rollout(a), scene.rollout(b), "Final comparison",
                                            "Watch both, then rate them in the terminal.")
             fa, fb = scene.features(np.stack([a, b]))
             self.post_message(StudyFinalReady(final, fa, fb))
+        except Abandoned:
+            pass  # quitting: the final pair is prepared again on resume
         except Exception as exc:  # noqa: BLE001
             self.post_message(StudyFailed(str(exc) or type(exc).__name__))
 
+    def after_failure(self) -> None:
+        self.preparing = False
+        self.query_one("#items", Static).update(
+            "Could not prepare the final comparison: press q (everything answered is saved) "
+            "and resume with --session.")
+
     @on(StudyFinalReady)
     def show_final(self, message: StudyFinalReady) -> None:
+        self.preparing = False
         if message.final is None:
             self.finish()
             return
-        self.query_one(FeatureTable).show(self.names, message.features_a, message.features_b)
+        self.show_table(message.features_a, message.features_b)
         self.query_one("#items", Static).update(
             f"Watch both trajectories, then rate:\n[b]{study.FINAL_ITEM}[/b]\n{likert_scale()}\n"
             "Press 1 (disagree) … 7 (agree)."
@@ -513,6 +557,10 @@ class FinalScreen(_StudyScreen):
         self.prompt_now()
 
     def action_rate(self, k: int) -> None:
+        if self.preparing:
+            self.query_one("#items", Static).update(
+                f"[dim]{PREPARING}[/dim]\n[b]Busy[/b]: your key {k} was not taken.")
+            return
         if not self.ready or self.too_soon():
             return
         self.ready = False
