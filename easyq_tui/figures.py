@@ -158,6 +158,63 @@ def stopping_figure(results: dict[tuple[str, str], dict], path: str | Path) -> P
     return _save(fig, path)
 
 
+def pool_size_figure(runs: Sequence[dict], path: str | Path) -> Path:
+    """The pool-size experiment: alignment m (mean ± standard error over users) against question
+    number, one panel per scene and one colour per pool size N (strict solid, weak dashed), and a
+    last panel with the median wall seconds per question against N.
+
+    Args:
+        runs: run records of the pool-size experiment (with `pool_size` and `seconds`).
+        path: the PNG to write.
+
+    Returns:
+        The path written.
+    """
+    scenes = _scenes(runs)
+    groups = group(runs)
+    sizes = sorted({r["pool_size"] for r in runs})
+    cmap = plt.get_cmap("viridis")
+    colors = {n: cmap(0.85 * k / max(len(sizes) - 1, 1)) for k, n in enumerate(sizes)}
+    fig, axes = _axes(len(scenes) + 1)
+    for ax, scene in zip(axes[0], scenes, strict=False):
+        for key, rs in groups.items():
+            if key[0] != scene:
+                continue
+            n = rs[0]["pool_size"]
+            m = np.array([[r["prior_alignment"], *r["alignment"]] for r in rs])
+            mean = m.mean(axis=0)
+            se = m.std(axis=0, ddof=1) / np.sqrt(len(m)) if len(m) > 1 else np.zeros_like(mean)
+            x = np.arange(m.shape[1])
+            ax.plot(x, mean, STYLES.get((key[2], ""), "-"), color=colors[n],
+                    label=f"{key[1]} {key[2]}, N = {n}")
+            ax.fill_between(x, mean - se, mean + se, color=colors[n], alpha=0.15, lw=0)
+        users = max(len(rs) for key, rs in groups.items() if key[0] == scene)
+        ax.set_title(f"{scene} ({users} users)")
+        ax.set_xlabel("question number")
+        ax.set_ylim(top=1.0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="lower right")
+    axes[0][0].set_ylabel("alignment m")
+    ax = axes[0][-1]
+    for scene in scenes:
+        for qt, marker in (("strict", "o"), ("weak", "s")):
+            pts = sorted((rs[0]["pool_size"], np.median(np.concatenate([r["seconds"] for r in rs])))
+                         for k, rs in groups.items() if k[0] == scene and k[2] == qt)
+            if not pts:
+                continue
+            ax.plot([n for n, _ in pts], [t for _, t in pts], marker=marker,
+                    ls=STYLES.get((qt, ""), "-"), label=f"{scene} {qt}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("pool size N (trajectories)")
+    ax.set_ylabel("wall seconds per question (median)")
+    ax.set_title("time per question")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def _save(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -10,8 +10,9 @@ JSON-able dict. Every run's random streams come from `np.random.SeedSequence` ke
 - the same user index has the same true w (and delta) under every method, query type and variant,
   so comparisons between methods are paired.
 
-Experiments (`EXPERIMENTS`): "alignment" (H1/H2), "stopping" (H3), "about-equal", "unknown-delta"
-and "continuous" (appendix).
+Experiments (`EXPERIMENTS`): "alignment" (H1/H2), "stopping" (H3), "about-equal", "unknown-delta",
+"continuous" (appendix) and "pool-size" (does a bigger pool N learn faster? the same users, their
+answer streams and their prior samples under every pool size; variant "pool N").
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 from easyq_tui import users as users_mod
 from easyq_tui.atomic import write_atomic
 
-EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous")
+EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous", "pool-size")
 QUERY_TYPES = ("strict", "weak")
 CONTINUOUS_SCENES = ("lds", "driver", "tosser")
 # Optimiser budget per query of the continuous experiment. A Tosser rollout is a 1000-step MuJoCo
@@ -58,7 +59,7 @@ class RunSpec:
         pool_size: N, the pool's trajectory count (unused by "continuous").
         pool_seed: the pool's seed.
         variant: about-equal "use"/"discard"; unknown-delta "known"/"learn" (weak) or "" (strict);
-            stopping "interpretability"/"constant"; otherwise "".
+            stopping "interpretability"/"constant"; pool-size "pool N" (N = pool_size); otherwise "".
         n_samples: M, posterior samples.
         delta_prior_max: upper end of the learned delta's uniform prior U[0, delta_prior_max].
     """
@@ -112,7 +113,7 @@ def make_user(spec: RunSpec, d: int) -> users_mod.SimulatedUser:
     return users_mod.make_user(d, rng, delta=1.0)
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=16)  # pool-size: 3 sizes x 4 scenes, cycled user by user
 def cached_pool(scene: str, size: int, seed: int):
     """The pool, loaded once per process (from the disk cache after the first build)."""
     from easyq_tui.pool import load_pool
@@ -144,6 +145,8 @@ def _model_delta(spec: RunSpec, user: users_mod.SimulatedUser) -> float | str:
 def run_series(spec: RunSpec) -> tuple[str, ...]:
     """The names of the per-question lists in `spec`'s run record."""
     names = ("alignment", "wrong", "about_equal", "answer", "info_gain", "value", "pair")
+    if spec.experiment == "pool-size":
+        names += ("search_seconds", "seconds")
     if spec.experiment == "stopping":
         names += ("stop_value", "cost")
     if spec.experiment == "unknown-delta" and spec.query_type == "weak" and spec.variant == "learn":
@@ -178,8 +181,12 @@ def run_one(spec: RunSpec) -> dict:
         A dict with the run's identity, `true_w`, `true_delta`, `prior_alignment` and per-question
         lists `alignment`, `wrong`, `about_equal`, `answer`, `info_gain`, `value`, `pair`
         (pool indices, or the two control vectors for "continuous"), plus `stop_value` and
-        `cost` (stopping) or `delta_mean` (learned delta).
+        `cost` (stopping), `delta_mean` (learned delta) or, for "pool-size", the wall seconds
+        per question: `search_seconds` (choosing the pair) and `seconds` (the whole question:
+        search, answer and posterior update).
     """
+    import time
+
     from easyq_tui import acquisition, metrics, posterior
 
     if spec.experiment == "continuous":
@@ -190,10 +197,14 @@ def run_one(spec: RunSpec) -> dict:
         features = pool.features
         d = features.shape[1]
     user = make_user(spec, d)
+    # pool-size: every pool size gets the same prior samples and answer noise stream, so the
+    # pool is the only difference between paired runs
+    variant = "" if spec.experiment == "pool-size" else spec.variant
     rng = stream(spec.seed, "run", spec.experiment, spec.scene, spec.user, spec.method,
-                 spec.query_type, spec.variant)
+                 spec.query_type, variant)
     answer_rng = stream(spec.seed, "answers", spec.experiment, spec.scene, spec.user,
-                        spec.method, spec.query_type, spec.variant)
+                        spec.method, spec.query_type, variant)
+    timed = spec.experiment == "pool-size"
     weak = spec.query_type == "weak"
     delta = _model_delta(spec, user)
     config = posterior.SamplerConfig(n_samples=spec.n_samples, delta_max=spec.delta_prior_max)
@@ -214,6 +225,7 @@ def run_one(spec: RunSpec) -> dict:
     rec: dict = {k: [] for k in run_series(spec)}
     prior_alignment = metrics.alignment(user.w, samples.w)
     for _ in range(spec.queries):
+        t0 = time.perf_counter()
         q_delta = samples.delta if delta == "learn" else delta
         if features is None:
             ua, ub, value = continuous_query(cached_scene(spec.scene), samples.w, q_delta,
@@ -225,6 +237,8 @@ def run_one(spec: RunSpec) -> dict:
         else:
             i, j, value = acquisition.best_pair(features, samples.w, q_delta, method=spec.method,
                                                 exclude=tuple(asked), cost=cost, rng=rng)
+            if timed:
+                rec["search_seconds"].append(_r(time.perf_counter() - t0))
             asked.append((i, j))
             psi = features[i] - features[j]
             rec["pair"].append([int(i), int(j)])
@@ -249,6 +263,8 @@ def run_one(spec: RunSpec) -> dict:
         rec["alignment"].append(_r(metrics.alignment(user.w, samples.w)))
         if delta == "learn":
             rec["delta_mean"].append(_r(np.mean(samples.delta)))
+        if timed:
+            rec["seconds"].append(_r(time.perf_counter() - t0))
     out = {k: v for k, v in asdict(spec).items() if k not in ("seed", "pool_seed")}
     out.update(true_w=[_r(v) for v in user.w], true_delta=_r(user.delta),
                prior_alignment=_r(prior_alignment))
@@ -325,21 +341,22 @@ def continuous_query(scene, samples_w: np.ndarray, delta, method: str, rng: np.r
 
 def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
          query_types: Sequence[str], n_users: int, queries: int, seed: int = 0,
-         pool_size: int = 1000, n_samples: int = 100,
+         pool_size: int | Sequence[int] = 1000, n_samples: int = 100,
          delta_prior_max: float = 3.0) -> list[RunSpec]:
     """Every run of an experiment, in a fixed order.
 
     Args:
         experiment: one of `EXPERIMENTS`.
         scenes: scene names.
-        methods: objectives for "alignment", "about-equal" and "continuous" (the others use
-            information gain, as in the paper).
+        methods: objectives for "alignment", "about-equal", "continuous" and "pool-size" (the
+            others use information gain, as in the paper).
         query_types: "strict" and/or "weak" ("about-equal" is weak only; "unknown-delta" uses
             strict, weak with known delta and weak with learned delta).
         n_users: users per condition ("stopping": this many to tune epsilon plus as many to test).
         queries: questions per run.
         seed: the experiment seed (also the pool's seed).
-        pool_size: N.
+        pool_size: N; for "pool-size" the sizes to compare (an int is one size), each run of
+            user k with the same true w, prior samples and answer stream whatever its pool.
         n_samples: M.
         delta_prior_max: the learned delta's prior is U[0, delta_prior_max] ("unknown-delta").
 
@@ -348,6 +365,16 @@ def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
     """
     if experiment not in EXPERIMENTS:
         raise ValueError(experiment)
+    if experiment == "pool-size":
+        sizes = [pool_size] if isinstance(pool_size, int) else list(dict.fromkeys(pool_size))
+        return [RunSpec(experiment=experiment, scene=s, method=m, query_type=q,
+                        variant=pool_variant(n), user=u, seed=seed, queries=queries,
+                        pool_size=int(n), pool_seed=seed, n_samples=n_samples,
+                        delta_prior_max=delta_prior_max)
+                for s in scenes for m in methods for q in query_types for n in sizes
+                for u in range(n_users)]
+    if not isinstance(pool_size, int):
+        raise ValueError(f"{experiment} takes one pool size, got {pool_size}")
     base = dict(experiment=experiment, seed=seed, queries=queries, pool_size=pool_size,
                 pool_seed=seed, n_samples=n_samples, delta_prior_max=delta_prior_max)
     combos: list[tuple[str, str, str, int]] = []  # (method, query_type, variant, n_users)
@@ -367,6 +394,17 @@ def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
                   for k in ("interpretability", "constant")]
     return [RunSpec(scene=s, method=m, query_type=q, variant=v, user=u, **base)
             for s in scenes for (m, q, v, n) in combos for u in range(n)]
+
+
+def pool_variant(size: int) -> str:
+    """The variant name of the pool-size experiment's runs on a pool of `size`: "pool 1000"."""
+    return f"pool {int(size)}"
+
+
+def pool_of_variant(variant: str) -> int | None:
+    """The pool size N of a pool-size variant ("pool 1000" -> 1000), else None."""
+    head, _, tail = variant.partition(" ")
+    return int(tail) if head == "pool" and tail.isdigit() else None
 
 
 def _init_worker() -> None:
@@ -707,6 +745,13 @@ def _pairs(experiment: str, keys: Sequence[tuple]) -> list[tuple[tuple, tuple]]:
                 cand.append((scene, method, "weak", "learn"))
             if variant == "learn":
                 cand.append((scene, method, "strict", ""))
+        elif experiment == "pool-size":
+            # each pool size against the next smaller one: 1000 - 250, 4000 - 1000
+            n = pool_of_variant(variant)
+            smaller = [pool_of_variant(o[3]) for o in ks if o[:3] == k[:3]]
+            smaller = [m for m in smaller if m is not None and n is not None and m < n]
+            if smaller:
+                cand.append((scene, method, qt, pool_variant(max(smaller))))
         out += [(k, c) for c in cand if c in ks]
     return out
 
@@ -737,6 +782,15 @@ def analyse(runs: Sequence[dict], experiment: str, n_train: int | None = None) -
         if "delta_mean" in rs[0]:
             err = np.array([r["delta_mean"][-1] - r["true_delta"] for r in rs])
             row["delta_error_final"] = [_r(v) for v in mean_ci(err)]
+        if "seconds" in rs[0]:
+            # wall seconds per question over every question of every user (noisy on a shared
+            # machine: the median is the robust figure)
+            search = np.concatenate([r["search_seconds"] for r in rs])
+            total = np.concatenate([r["seconds"] for r in rs])
+            row.update(pool_size=rs[0]["pool_size"],
+                       search_seconds_median=_r(np.median(search)),
+                       search_seconds_mean=_r(search.mean()),
+                       seconds_median=_r(np.median(total)), seconds_mean=_r(total.mean()))
         conditions.append(row)
     comparisons = []
     for a, b in _pairs(experiment, list(groups)):
@@ -793,6 +847,11 @@ def _stopping_summary(key: tuple, rs: Sequence[dict], n_train: int | None) -> di
                 _outcome=res)
 
 
+def _pools_text(pool) -> str:
+    """A pool setting as the command line spells it: 1000, or 250,1000,4000."""
+    return ",".join(str(n) for n in pool) if isinstance(pool, list | tuple) else str(pool)
+
+
 def _fmt(pair: Sequence[float], digits: int = 3) -> str:
     m, h = pair
     return f"{m:+.{digits}f} ± {h:.{digits}f}"
@@ -802,7 +861,7 @@ def report_markdown(meta: dict, analysis: dict) -> str:
     """The markdown tables of one experiment (the figures sit next to it)."""
     lines = [f"# easyq simulate: {meta['experiment']}", "",
              f"{meta['finished_runs']}/{meta['planned_runs']} runs, {meta['users']} users, "
-             f"{meta['queries']} questions, pool {meta['pool']}, M = {meta['samples']}, "
+             f"{meta['queries']} questions, pool {_pools_text(meta['pool'])}, M = {meta['samples']}, "
              f"seed {meta['seed']}, wall {meta['wall_seconds']} s"
              + (" (INTERRUPTED)" if meta.get("interrupted") else ""), "",
              "| scene | condition | users | final alignment (95% CI) | wrong answers | About Equal |",
@@ -820,6 +879,20 @@ def report_markdown(meta: dict, analysis: dict) -> str:
             lines.append(f"| {c['scene']} | {c['a']} | {c['b']} | {_fmt(c['final_alignment'])} | "
                          f"{_fmt(c['mean_alignment'])} | {_fmt(c['wrong'], 2)} | "
                          f"{_fmt(c['wrong_first10'], 2)} |")
+    timed = [c for c in analysis["conditions"] if "seconds_median" in c]
+    if timed:
+        lines += ["", "Pool size: alignment (mean ± 95% CI half-width over users) and wall seconds "
+                  "per question (median over all questions of all users; search = choosing the "
+                  "pair, total = search, answer and posterior update):", "",
+                  "| scene | condition | pool N | users | mean alignment over questions "
+                  "| final alignment | search s/question | total s/question |",
+                  "|---|---|---:|---:|---|---|---:|---:|"]
+        for c in timed:
+            label = " ".join(p for p in (c["method"], c["query_type"]) if p)
+            (ma, mh), (fa, fh) = c["mean_alignment"], c["final_alignment"]
+            lines.append(f"| {c['scene']} | {label} | {c['pool_size']} | {c['users']} | "
+                         f"{ma:.3f} ± {mh:.3f} | {fa:.3f} ± {fh:.3f} | "
+                         f"{c['search_seconds_median']:.3f} | {c['seconds_median']:.3f} |")
     if analysis.get("stopping"):
         lines += ["", "Optimal stopping (epsilon tuned on the first users, tested on the others):", "",
                   "| scene | query | cost | epsilon | asked at stop | best in hindsight | stop − best "
@@ -880,7 +953,9 @@ def write_outputs(runs: Sequence[dict], meta: dict, out_dir, json_path=None, *,
     if figures and runs:
         from easyq_tui import figures as fig
 
-        if experiment == "stopping":
+        if experiment == "pool-size":
+            paths.append(fig.pool_size_figure(runs, out / "pool-size.png"))
+        elif experiment == "stopping":
             paths.append(fig.stopping_figure(outcomes, out / "stopping.png"))
             paths.append(fig.alignment_figure(runs, out / "alignment.png", title="stopping runs"))
         else:

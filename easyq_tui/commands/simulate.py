@@ -6,13 +6,14 @@ import argparse
 
 HELP = "Reproduce the paper's experiments with simulated users (local processes or Dask)."
 
-EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous")
+EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous", "pool-size")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The experiment grid, the scale and the backend."""
     parser.add_argument("--experiment", default="alignment", choices=EXPERIMENTS,
-                        help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, continuous")
+                        help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
+                             "continuous, pool-size (does a bigger pool learn faster?)")
     parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
     parser.add_argument("--methods", default="information,volume,random",
                         help="comma list of information, volume, random")
@@ -20,7 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--users", type=int, default=100, help="simulated users per condition")
     parser.add_argument("--queries", type=int, default=30, help="questions per user")
     parser.add_argument("--seed", type=int, default=0, help="seed of users, answers and the pool")
-    parser.add_argument("--pool", type=int, default=1000, help="pool size N")
+    parser.add_argument("--pool", default="1000", metavar="N",
+                        help="pool size N, trajectories (pool-size: a comma list, e.g. 250,1000,4000)")
     parser.add_argument("--samples", type=int, default=100, help="posterior samples M")
     parser.add_argument("--delta-prior-max", type=float, default=3.0, metavar="X",
                         help="unknown-delta: the learned delta's prior is U[0, X] (default: 3)")
@@ -49,16 +51,41 @@ def _names(text: str, valid: tuple[str, ...], what: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def _pools(text: str, experiment: str) -> int | list[int]:
+    """--pool: one size N, or for the pool-size experiment a comma list of sizes (in that order)."""
+    import re
+
+    from easyq_tui.errors import EasyqError
+
+    parts = [t.strip() for t in str(text).split(",")]
+    if experiment != "pool-size" and len(parts) > 1:
+        raise EasyqError(f"--pool takes one size except with --experiment pool-size, got {text}")
+    sizes = []
+    for t in parts:
+        if not re.fullmatch(r"[0-9]+", t):
+            raise EasyqError(f"--pool must be a whole number of trajectories"
+                             f"{' or a comma list' if experiment == 'pool-size' else ''}, got {text!r}")
+        if int(t) < 2:
+            raise EasyqError(f"--pool must be at least 2, got {int(t)}")
+        sizes.append(int(t))
+    if len(set(sizes)) < len(sizes):
+        raise EasyqError(f"--pool lists a size twice: {text}")
+    return sizes if experiment == "pool-size" else sizes[0]
+
+
 def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]]:
     from easyq_tui import scenes as scenes_mod
     from easyq_tui.errors import EasyqError
+
+    # one int, or the pool-size experiment's list of ints, from here on
+    args.pool = _pools(args.pool, args.experiment)
 
     all_scenes = tuple(scenes_mod.names())
     scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
     methods = _names(args.methods, ("information", "volume", "random"), "method")
     qtypes = _names(args.query_type, ("strict", "weak"), "query type")
     for name, value, low in (("--users", args.users, 1), ("--queries", args.queries, 1),
-                             ("--pool", args.pool, 2), ("--samples", args.samples, 2)):
+                             ("--samples", args.samples, 2)):
         if value < low:
             raise EasyqError(f"{name} must be at least {low}, got {value}")
     if not 0 < args.delta_prior_max < 1e6:  # also refuses nan and inf
@@ -122,7 +149,9 @@ def _main(args: argparse.Namespace) -> int:
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=False) as bar:
         if args.experiment != "continuous":
-            _build_pools(bar, {s.scene for s in todo}, args.pool, args.seed, max(workers, 1))
+            for size in dict.fromkeys(s.pool_size for s in todo):
+                _build_pools(bar, {s.scene for s in todo if s.pool_size == size}, size,
+                             args.seed, max(workers, 1))
         if reused:
             console.print(f"{len(reused)} of {len(specs)} runs kept from {args.resume}")
         task = bar.add_task(f"{args.experiment}: runs", total=len(todo))
@@ -225,6 +254,8 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
         raise EasyqError(f"--resume {path} is not an easyq simulate results file ({FORMAT} with meta)")
     meta, settings = doc["meta"], _settings(args)
     for name in RESUME_SETTINGS:
+        if name == "pool" and args.experiment == "pool-size":
+            continue  # each run's own pool_size is checked against the plan below
         if meta.get(name) != settings[name]:
             flag = "--experiment" if name == "experiment" else f"--{name}"
             raise EasyqError(f"--resume {path} was run with {flag} {meta.get(name)}, "
@@ -241,8 +272,10 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
             raise EasyqError(f"--resume {path} holds a run without its settings") from None
         name = " ".join(str(k) for k in key[:4] if k) + f" user {key[4]}"
         if spec is None:
+            widen = "--users, --scene, --methods" + (", --pool" if args.experiment == "pool-size"
+                                                     else "") + " or --query-type"
             raise EasyqError(f"--resume {path} holds runs this command would not make (first: "
-                             f"{name}); widen --users, --scene, --methods or --query-type")
+                             f"{name}); widen {widen}")
         if not same:
             raise EasyqError(f"--resume {path}: run {name} has other settings")
         problem = run_problem(run, spec)
@@ -257,7 +290,7 @@ def _command(args: argparse.Namespace) -> str:
     parts = ["easyq simulate", f"--experiment {args.experiment}", f"--scene {args.scene}",
              f"--methods {args.methods}", f"--query-type {args.query_type}",
              f"--users {args.users}", f"--queries {args.queries}", f"--seed {args.seed}",
-             f"--pool {args.pool}", f"--samples {args.samples}"]
+             f"--pool {_pool_text(args.pool)}", f"--samples {args.samples}"]
     if args.delta_prior_max != 3.0:
         parts.append(f"--delta-prior-max {args.delta_prior_max:g}")
     if args.scheduler:
@@ -265,6 +298,10 @@ def _command(args: argparse.Namespace) -> str:
     elif args.workers is not None:
         parts.append(f"--workers {args.workers}")
     return " ".join(parts + [f"--out {args.out}"])
+
+
+def _pool_text(pool: int | list[int]) -> str:
+    return ",".join(map(str, pool)) if isinstance(pool, list) else str(pool)
 
 
 def _progress(bar, task, console):
