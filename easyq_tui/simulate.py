@@ -224,6 +224,9 @@ def run_one(spec: RunSpec) -> dict:
     asked: list[tuple[int, int]] = []
     rec: dict = {k: [] for k in run_series(spec)}
     prior_alignment = metrics.alignment(user.w, samples.w)
+    if timed:
+        # compile numba's kernels first (tens of seconds), so question 1's time is a question's
+        _warm_up(features, samples, delta, spec.method, weak, config)
     for _ in range(spec.queries):
         t0 = time.perf_counter()
         q_delta = samples.delta if delta == "learn" else delta
@@ -270,6 +273,17 @@ def run_one(spec: RunSpec) -> dict:
                prior_alignment=_r(prior_alignment))
     out.update(rec)
     return out
+
+
+def _warm_up(features: np.ndarray, samples, delta, method: str, weak: bool, config) -> None:
+    """One search on 4 trajectories and one posterior update, on a private generator."""
+    from easyq_tui import acquisition, posterior
+
+    rng = np.random.default_rng(0)
+    acquisition.best_pair(features[:4], samples.w, delta, method=method, rng=rng)
+    psi = features[:1] - features[1:2]
+    posterior.sample_posterior(psi, np.zeros(1, dtype=np.int64), np.array([weak]), rng,
+                               delta=delta, config=config)
 
 
 # --- continuous query optimisation (appendix: no query-space discretisation) ----------------
