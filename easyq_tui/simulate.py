@@ -737,6 +737,13 @@ METRICS: dict[str, Callable[[dict], float]] = {
 }
 
 
+# pool-size: the mean information gain (bits, Eq. 4, under the posterior it was asked from) of
+# the questions asked, per user: a bigger pool offers better questions; does it learn faster?
+POOL_SIZE_METRICS: dict[str, Callable[[dict], float]] = {
+    "info_gain": lambda r: float(np.mean(r["info_gain"])),
+}
+
+
 def _pairs(experiment: str, keys: Sequence[tuple]) -> list[tuple[tuple, tuple]]:
     """The condition pairs (a, b) whose paired difference a - b answers a claim of the paper."""
     ks = set(keys)
@@ -804,7 +811,9 @@ def analyse(runs: Sequence[dict], experiment: str, n_train: int | None = None) -
             row.update(pool_size=rs[0]["pool_size"],
                        search_seconds_median=_r(np.median(search)),
                        search_seconds_mean=_r(search.mean()),
-                       seconds_median=_r(np.median(total)), seconds_mean=_r(total.mean()))
+                       seconds_median=_r(np.median(total)), seconds_mean=_r(total.mean()),
+                       info_gain=[_r(v) for v in mean_ci(np.array([POOL_SIZE_METRICS["info_gain"](r)
+                                                                   for r in rs]))])
         conditions.append(row)
     comparisons = []
     for a, b in _pairs(experiment, list(groups)):
@@ -812,6 +821,9 @@ def analyse(runs: Sequence[dict], experiment: str, n_train: int | None = None) -
         for name in ("final_alignment", "mean_alignment", "wrong", "wrong_first10"):
             mean, half, n = paired_difference(groups[a], groups[b], METRICS[name])
             item[name] = [_r(mean), _r(half)]
+        if experiment == "pool-size":
+            mean, half, _ = paired_difference(groups[a], groups[b], POOL_SIZE_METRICS["info_gain"])
+            item["info_gain"] = [_r(mean), _r(half)]
         item["users"] = n
         comparisons.append(item)
     out = dict(conditions=conditions, comparisons=comparisons)
@@ -899,13 +911,15 @@ def report_markdown(meta: dict, analysis: dict) -> str:
                   "per question (median over all questions of all users; search = choosing the "
                   "pair, total = search, answer and posterior update):", "",
                   "| scene | condition | pool N | users | mean alignment over questions "
-                  "| final alignment | search s/question | total s/question |",
-                  "|---|---|---:|---:|---|---|---:|---:|"]
+                  "| final alignment | information gain per question (bits) "
+                  "| search s/question | total s/question |",
+                  "|---|---|---:|---:|---|---|---|---:|---:|"]
         for c in timed:
             label = " ".join(p for p in (c["method"], c["query_type"]) if p)
             (ma, mh), (fa, fh) = c["mean_alignment"], c["final_alignment"]
             lines.append(f"| {c['scene']} | {label} | {c['pool_size']} | {c['users']} | "
                          f"{ma:.3f} ± {mh:.3f} | {fa:.3f} ± {fh:.3f} | "
+                         f"{c['info_gain'][0]:.3f} ± {c['info_gain'][1]:.3f} | "
                          f"{c['search_seconds_median']:.3f} | {c['seconds_median']:.3f} |")
     if analysis.get("stopping"):
         lines += ["", "Optimal stopping (epsilon tuned on the first users, tested on the others):", "",

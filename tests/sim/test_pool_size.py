@@ -79,6 +79,8 @@ def test_the_results_json_holds_what_the_analysis_needs(two_users):
                                                     abs=1e-6)
         assert c["mean_alignment"][0] == pytest.approx(
             np.mean([np.mean(r["alignment"]) for r in mine]), abs=1e-6)
+        assert c["info_gain"][0] == pytest.approx(
+            np.mean([np.mean(r["info_gain"]) for r in mine]), abs=1e-6)
     comparisons = analysis["comparisons"]
     assert [(c["a"], c["b"]) for c in comparisons] == [
         (f"information {q} pool 40", f"information {q} pool 20") for q in ("strict", "weak")]
@@ -87,7 +89,8 @@ def test_the_results_json_holds_what_the_analysis_needs(two_users):
         by_user = {n: {r["user"]: r for r in runs if r["query_type"] == q and r["pool_size"] == n}
                    for n in POOLS}
         for name, f in (("final_alignment", lambda r: r["alignment"][-1]),
-                        ("mean_alignment", lambda r: np.mean(r["alignment"]))):
+                        ("mean_alignment", lambda r: np.mean(r["alignment"])),
+                        ("info_gain", lambda r: np.mean(r["info_gain"]))):
             diffs = [f(by_user[40][u]) - f(by_user[20][u]) for u in (0, 1)]
             assert c[name][0] == pytest.approx(np.mean(diffs), abs=1e-6)
             assert c[name][1] > 0 or diffs[0] == diffs[1]
