@@ -878,9 +878,11 @@ def _pools_text(pool) -> str:
     return ",".join(str(n) for n in pool) if isinstance(pool, list | tuple) else str(pool)
 
 
-def _fmt(pair: Sequence[float], digits: int = 3) -> str:
+def _fmt(pair: Sequence[float], digits: int = 3, users: int | None = None, sign: str = "+") -> str:
     m, h = pair
-    return f"{m:+.{digits}f} ± {h:.{digits}f}"
+    if users is not None and users < 2:  # one user has no confidence interval (not ± 0)
+        return f"{m:{sign}.{digits}f} (1 user, no CI)"
+    return f"{m:{sign}.{digits}f} ± {h:.{digits}f}"
 
 
 def report_markdown(meta: dict, analysis: dict) -> str:
@@ -895,16 +897,18 @@ def report_markdown(meta: dict, analysis: dict) -> str:
     for c in analysis["conditions"]:
         (m, h), w, e = c["final_alignment"], c["wrong"][0], c["about_equal"][0]
         label = " ".join(p for p in (c["method"], c["query_type"], c["variant"]) if p)
-        lines.append(f"| {c['scene']} | {label} | {c['users']} | {m:.3f} [{m - h:.3f}, {m + h:.3f}] "
+        ci = f"[{m - h:.3f}, {m + h:.3f}]" if c["users"] > 1 else "(1 user, no CI)"
+        lines.append(f"| {c['scene']} | {label} | {c['users']} | {m:.3f} {ci} "
                      f"| {w:.2f} | {e:.2f} |")
     if analysis["comparisons"]:
         lines += ["", "Paired differences a − b over the same users (mean ± 95% CI half-width):", "",
                   "| scene | a | b | final alignment | mean alignment over questions | wrong | wrong in q1-10 |",
                   "|---|---|---|---|---|---|---|"]
         for c in analysis["comparisons"]:
-            lines.append(f"| {c['scene']} | {c['a']} | {c['b']} | {_fmt(c['final_alignment'])} | "
-                         f"{_fmt(c['mean_alignment'])} | {_fmt(c['wrong'], 2)} | "
-                         f"{_fmt(c['wrong_first10'], 2)} |")
+            n = c["users"]
+            lines.append(f"| {c['scene']} | {c['a']} | {c['b']} | {_fmt(c['final_alignment'], 3, n)} | "
+                         f"{_fmt(c['mean_alignment'], 3, n)} | {_fmt(c['wrong'], 2, n)} | "
+                         f"{_fmt(c['wrong_first10'], 2, n)} |")
     timed = [c for c in analysis["conditions"] if "seconds_median" in c]
     if timed:
         lines += ["", "Pool size: alignment (mean ± 95% CI half-width over users) and wall seconds "
@@ -916,10 +920,11 @@ def report_markdown(meta: dict, analysis: dict) -> str:
                   "|---|---|---:|---:|---|---|---|---:|---:|"]
         for c in timed:
             label = " ".join(p for p in (c["method"], c["query_type"]) if p)
-            (ma, mh), (fa, fh) = c["mean_alignment"], c["final_alignment"]
-            lines.append(f"| {c['scene']} | {label} | {c['pool_size']} | {c['users']} | "
-                         f"{ma:.3f} ± {mh:.3f} | {fa:.3f} ± {fh:.3f} | "
-                         f"{c['info_gain'][0]:.3f} ± {c['info_gain'][1]:.3f} | "
+            n = c["users"]
+            lines.append(f"| {c['scene']} | {label} | {c['pool_size']} | {n} | "
+                         f"{_fmt(c['mean_alignment'], 3, n, '')} | "
+                         f"{_fmt(c['final_alignment'], 3, n, '')} | "
+                         f"{_fmt(c['info_gain'], 3, n, '')} | "
                          f"{c['search_seconds_median']:.3f} | {c['seconds_median']:.3f} |")
     if analysis.get("stopping"):
         lines += ["", "Optimal stopping (epsilon tuned on the first users, tested on the others):", "",

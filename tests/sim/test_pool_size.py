@@ -153,3 +153,12 @@ def test_resume_refuses_runs_on_a_pool_this_command_drops(two_users, tmp_path, c
            "user 0); widen --users, --scene, --methods, --pool or --query-type" in err
     assert len(err.strip().splitlines()) == 1
     assert saved.read_bytes() == before
+
+
+def test_one_user_gets_no_confidence_interval_in_the_table(two_users):
+    doc = json.loads((two_users / "results.json").read_text())
+    one = [r for r in doc["runs"] if r["user"] == 0]
+    meta = dict(doc["meta"], finished_runs=len(one))
+    table = simulate.report_markdown(meta, simulate.analyse(one, "pool-size"))
+    assert table.count("(1 user, no CI)") == 4 + 2 * 4 + 4 * 3  # conditions, comparisons, pool rows
+    assert "± 0.000" not in table
