@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange, types
-from numba.extending import overload
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic, overload
 
 # ---- posterior ------------------------------------------------------------------------------
 
@@ -121,279 +122,420 @@ def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  
 
 
 # ---- best_pair ------------------------------------------------------------------------------
-# Rewards are exponentiated once per (trajectory, sample): a = exp(R - c), with c the midpoint of
-# the sample's reward range, so a is in [e^-h, e^h] for the half-range h. Per (pair, sample) the
-# strict kernel then needs one division, and sum_w log(a_i + a_j) is a product of `chunk` factors
-# per log (chunk is chosen so a chunk's product cannot under- or overflow).
+# Layout: `ar` is (2, M, N): ar[0] = a = exp(R - c), ar[1] = R - c, sample-major (row k holds
+# sample k of every trajectory), with c each sample's mid-range. A row function takes one i and
+# sweeps k in its outer loop and all j > i in its inner loop, so the inner loop is a contiguous
+# SIMD sweep over pairs (lanes = pairs: no horizontal sums, and the per-pair logs vectorise too)
+# keeping three running sums per pair in a small scratch array.
+#
+# The arrays are float32 on the common path (twice float64's SIMD lanes). float32 only ranks the
+# pairs: every pair within a tolerance of the best float32 value is rescored in float64 by the
+# caller (`acquisition.best_pair`), so the returned pair is the float64 best. The same functions
+# compile for float64 (reward ranges float32 cannot carry); constants come in `c`, a tuple in
+# the arrays' type, so float32 loops stay float32.
 
 LN2 = math.log(2.0)
 
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _binary_entropy(p: float) -> float:
-    if p <= 0.0 or p >= 1.0:
-        return 0.0
-    return -p * math.log(p) - (1.0 - p) * math.log(1.0 - p)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _xlogx(p: float) -> float:
-    if p <= 0.0:
-        return 0.0
-    return p * math.log(p)
-
-
-# atanh(u) / u for u^2 <= 1/9: a degree-7 Chebyshev fit in u^2 (log1p error < 2e-13 in float64).
-ATANH_FIT = (0.9999999999998355, 0.3333333334393489, 0.19999998345625736, 0.14285822237441928, 0.11107524529105464, 0.09156484955622839, 0.07030301828445268, 0.10037314258755717)
+# -log(m) for m in [1/2, 1] as a polynomial in t = m - 3/4: a degree-6 Chebyshev fit, max error
+# 1.5e-6 (in float32 arithmetic, measured on 2e5 points). It gives log(1 + e^-|z|) = -log(sigma(|z|))
+# of the weak kernel without a library call.
+NEGLOG_FIT = (0.2876818890389594, -1.3333673452034966, 0.8889815896412577, -0.785852338077925,
+              0.7828645547284028, -0.9743681452358093, 1.1145009615437207)
+NEGLOG_MAX_ERROR = 1.6e-6
+# log(x) = e ln 2 + log(m), m in [sqrt(1/2), sqrt(2)): the Cephes logf polynomial (1 ulp).
+_LOGF = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
+         -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
+_F = tuple(np.float32(v) for v in NEGLOG_FIT)
+_L = tuple(np.float32(v) for v in _LOGF)
+_LOGF_C = (np.float32(0.70710678), np.float32(-2.12194440e-4), np.float32(0.5),
+           np.float32(0.693359375), np.float32(1.0), np.float32(1e-30))
+_I23, _I126, _IMANT, _IHALF = np.int32(23), np.int32(126), np.int32(0x007FFFFF), np.int32(0x3F000000)
 
 
-def weak_constants(dtype: type) -> tuple:
-    """(1, 2, ATANH_FIT...) in the kernel's float type, so float32 loops stay float32."""
-    return tuple(dtype(v) for v in (1.0, 2.0, *ATANH_FIT))
+def kernel_constants(dtype: type, m: int) -> tuple:
+    """(0, 1, 1/ln 2, 3/4, 1/M) in the kernel's float type, so float32 loops stay float32
+    (numba promotes float32 op int64 to float64)."""
+    return tuple(dtype(v) for v in (0.0, 1.0, 1.0 / LN2, 0.75, 1.0 / m))
 
 
-# The same for float32 loops: degree 4 reaches float32's own precision (error 5e-8).
-_F32 = tuple(np.float32(v) for v in (1.0000000079804126, 0.33333120092399815, 0.20013224643872352,
-                                      0.13976501504506658, 0.14082726834064924))
+@intrinsic
+def _f32_bits(typingctx, x):  # noqa: ANN001, ANN202
+    """The int32 bit pattern of a float32 (inlined; vectorises)."""
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.bitcast(args[0], ir.IntType(32))
+    return types.int32(types.float32), codegen
 
 
-def _atanh_series(u2, c):  # noqa: ANN001, ANN202
-    """atanh(u) / u from u^2; compiled per float type by the overload below."""
+@intrinsic
+def _bits_f32(typingctx, i):  # noqa: ANN001, ANN202
+    """The float32 of an int32 bit pattern."""
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.bitcast(args[0], ir.FloatType())
+    return types.float32(types.int32), codegen
+
+
+@intrinsic
+def _prefer_512_bit_vectors(typingctx):  # noqa: ANN001, ANN202
+    """Mark the calling function "prefer-vector-width"="512": LLVM's default for Skylake-AVX512
+    is 256-bit vectors, and the weak loop ran 1.2-1.5x faster with 512 (measured, this machine).
+    A no-op on CPUs without AVX-512, and skipped if llvmlite's attribute set changes."""
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        try:
+            set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        except (AttributeError, TypeError):
+            pass
+        return context.get_dummy_value()
+    return types.none(), codegen
+
+
+def _log(x):  # noqa: ANN001, ANN202
+    """log(x) for x > 0 (normal); compiled per float type by the overload below."""
     raise NotImplementedError("only callable from compiled code")
 
 
-@overload(_atanh_series, inline="always", fastmath=True)
-def _atanh_series_impl(u2, c):  # noqa: ANN001, ANN202
-    if isinstance(u2, types.Float) and u2.bitwidth == 32:
-        def series32(u2, c):  # noqa: ANN001, ANN202
-            acc = _F32[4]
-            acc = acc * u2 + _F32[3]
-            acc = acc * u2 + _F32[2]
-            acc = acc * u2 + _F32[1]
-            return acc * u2 + _F32[0]
-        return series32
+@overload(_log, inline="always", fastmath=True)
+def _log_impl(x):  # noqa: ANN001, ANN202
+    if isinstance(x, types.Float) and x.bitwidth == 32:
+        def log32(x):  # noqa: ANN001, ANN202
+            # No library call, so a loop of logs vectorises (pip's llvmlite has no SVML).
+            bits = _f32_bits(x)
+            e = np.float32((bits >> _I23) - _I126)
+            m = _bits_f32((bits & _IMANT) | _IHALF)          # in [1/2, 1)
+            # m < sqrt(1/2): use 2m, e - 1 (arithmetic, not a branch, so it vectorises).
+            small = np.float32(m < _LOGF_C[0])
+            t = m + m * small - _LOGF_C[4]
+            ef = e - small
+            z = t * t
+            acc = _L[0]
+            acc = acc * t + _L[1]
+            acc = acc * t + _L[2]
+            acc = acc * t + _L[3]
+            acc = acc * t + _L[4]
+            acc = acc * t + _L[5]
+            acc = acc * t + _L[6]
+            acc = acc * t + _L[7]
+            acc = acc * t + _L[8]
+            y = acc * t * z + _LOGF_C[1] * ef - _LOGF_C[2] * z
+            return t + y + _LOGF_C[3] * ef
+        return log32
 
-    def series64(u2, c):  # noqa: ANN001, ANN202
-        acc = c[9]
-        acc = acc * u2 + c[8]
-        acc = acc * u2 + c[7]
-        acc = acc * u2 + c[6]
-        acc = acc * u2 + c[5]
-        acc = acc * u2 + c[4]
-        acc = acc * u2 + c[3]
-        return acc * u2 + c[2]
-    return series64
+    def log64(x):  # noqa: ANN001, ANN202
+        return math.log(x)
+    return log64
+
+
+def _neglog_half(m, c):  # noqa: ANN001, ANN202
+    """-log(m) for m in [1/2, 1]."""
+    raise NotImplementedError("only callable from compiled code")
+
+
+@overload(_neglog_half, inline="always", fastmath=True)
+def _neglog_half_impl(m, c):  # noqa: ANN001, ANN202
+    if isinstance(m, types.Float) and m.bitwidth == 32:
+        def neglog32(m, c):  # noqa: ANN001, ANN202
+            t = m - c[3]
+            acc = _F[6]
+            acc = acc * t + _F[5]
+            acc = acc * t + _F[4]
+            acc = acc * t + _F[3]
+            acc = acc * t + _F[2]
+            acc = acc * t + _F[1]
+            return acc * t + _F[0]
+        return neglog32
+
+    def neglog64(m, c):  # noqa: ANN001, ANN202
+        return -math.log(m)
+    return neglog64
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _strict_sums(ea, ar, i: int, j: int, k0: int, k1: int, one):  # noqa: ANN001, ANN202
-    """sum_k p_k, sum_k (a log a + b log b)_k / s_k and prod_k s_k over samples k0..k1-1.
+def _xlogx(p, c):  # noqa: ANN001, ANN202
+    """p log p for p in [0, 1] (clamped), 0 at 0; no branches, so loops of it vectorise."""
+    p = min(max(p, c[0]), c[1])
+    return p * _log(max(p, c[1] * np.float32(1e-30)))
 
-    The sums run in the arrays' type (float32 doubles the lanes); the product is float64 for
-    its range.
+
+# Not inlined: a separate function keeps its own fastmath flags (the callers' comparisons with
+# -inf must not be fast-math).
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _strict_row(ar, i, c, chunk, volume, acc, vals):  # noqa: ANN001, ANN202
+    """Information gain (bits) or volume removal of the strict pairs (i, j), j > i, into vals.
+
+    With s = a_i + a_j, p = a_i / s and q = max(a_i, a_j) / s = 1 / (1 + e^-|x|) (x = R_i - R_j),
+    the human's entropy is H(p) = log(1 + e^-|x|) + (1 - q) |x| = -log q + (1 - q) |x|: both
+    parts are bounded (no cancellation), and sum_w -log q is the log of a product (q >= 1/2,
+    so a chunk of up to 120 factors stays in float32's range): per (pair, sample) one
+    reciprocal and a few multiply-adds, per pair a log per chunk.
+
+    Args:
+        ar: (2, M, N) a and R - c, sample-major.
+        i: the row.
+        c: kernel_constants of ar's type.
+        chunk: samples per product.
+        volume: volume removal instead of information gain.
+        acc: (3, >= N - i - 1) scratch of ar's type.
+        vals: (>= N - i - 1,) float64 out: vals[j - i - 1] for pair (i, j).
     """
-    psum = one - one
-    tsum = one - one
-    prod = 1.0
-    for k in range(k0, k1):
-        s = ea[i, k] + ea[j, k]
-        inv = one / s
-        psum += ea[i, k] * inv
-        tsum += (ar[i, k] + ar[j, k]) * inv
-        prod *= np.float64(s)
-    return np.float64(psum), np.float64(tsum), prod
-
-
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_strict(ea, ar, i: int, j: int, chunk: int, objective: int, one) -> float:  # noqa: ANN001
-    """Information gain (bits, objective 0) or volume removal (1) of one strict pair.
-
-    With s = a + b and p = a / s, the human's entropy H(p) = log s - (a log a + b log b) / s
-    (log a = R - c is known), so sum_w log s is the log of a product (Eq. 6's second term).
-    """
-    m = ea.shape[1]
-    if chunk >= m:
-        psum, tsum, prod = _strict_sums(ea, ar, i, j, 0, m, one)
-        pbar = psum / m
-        if objective == 1:
-            return 2.0 * pbar * (1.0 - pbar)
-        q = 1.0 - pbar
-        if pbar > 0.0 and q > 0.0:
-            # h(p) - log(prod) / m with two logs instead of three:
-            # -p log(p / q) - log(q^m prod) / m, and q^m is a few multiplications.
-            z = q**m * prod
-            if 1e-300 < z < 1e300:
-                return max((-pbar * math.log(pbar / q) - (math.log(z) - tsum) / m) / LN2, 0.0)
-        lsum = math.log(prod)
+    _prefer_512_bit_vectors()
+    a_all = ar[0]
+    r_all = ar[1]
+    m, n = a_all.shape
+    j0 = i + 1
+    ln = n - j0
+    zero = c[0]
+    one = c[1]
+    ps = acc[0, :ln]
+    hs = acc[1, :ln]
+    pr = acc[2, :ln]
+    for jj in range(ln):
+        ps[jj] = zero
+        hs[jj] = zero
+    for k0 in range(0, m, chunk):
+        k1 = min(k0 + chunk, m)
+        for jj in range(ln):
+            pr[jj] = one
+        k = k0
+        # Four samples per sweep: a quarter of the scratch loads and stores.
+        while k + 4 <= k1:
+            a0 = a_all[k, i]
+            r0 = r_all[k, i]
+            a1 = a_all[k + 1, i]
+            r1 = r_all[k + 1, i]
+            a2 = a_all[k + 2, i]
+            r2 = r_all[k + 2, i]
+            a3 = a_all[k + 3, i]
+            r3 = r_all[k + 3, i]
+            b0 = a_all[k, j0:]
+            s0 = r_all[k, j0:]
+            b1 = a_all[k + 1, j0:]
+            s1 = r_all[k + 1, j0:]
+            b2 = a_all[k + 2, j0:]
+            s2 = r_all[k + 2, j0:]
+            b3 = a_all[k + 3, j0:]
+            s3 = r_all[k + 3, j0:]
+            for jj in range(ln):
+                b = b0[jj]
+                inv = one / (a0 + b)
+                q = max(a0, b) * inv
+                p = a0 * inv
+                h = (one - q) * abs(r0 - s0[jj])
+                pq = q
+                b = b1[jj]
+                inv = one / (a1 + b)
+                q = max(a1, b) * inv
+                p += a1 * inv
+                h += (one - q) * abs(r1 - s1[jj])
+                pq *= q
+                b = b2[jj]
+                inv = one / (a2 + b)
+                q = max(a2, b) * inv
+                p += a2 * inv
+                h += (one - q) * abs(r2 - s2[jj])
+                pq *= q
+                b = b3[jj]
+                inv = one / (a3 + b)
+                q = max(a3, b) * inv
+                p += a3 * inv
+                h += (one - q) * abs(r3 - s3[jj])
+                pq *= q
+                ps[jj] += p
+                hs[jj] += h
+                pr[jj] *= pq
+            k += 4
+        while k < k1:
+            a0 = a_all[k, i]
+            r0 = r_all[k, i]
+            b0 = a_all[k, j0:]
+            s0 = r_all[k, j0:]
+            for jj in range(ln):
+                b = b0[jj]
+                inv = one / (a0 + b)
+                q = max(a0, b) * inv
+                ps[jj] += a0 * inv
+                hs[jj] += (one - q) * abs(r0 - s0[jj])
+                pr[jj] *= q
+            k += 1
+        for jj in range(ln):
+            hs[jj] -= _log(pr[jj])
+    inv_m = c[4]
+    if volume:
+        for jj in range(ln):
+            pbar = ps[jj] * inv_m
+            vals[jj] = 2.0 * pbar * (one - pbar)
     else:
-        psum = 0.0
-        tsum = 0.0
-        lsum = 0.0
-        for k0 in range(0, m, chunk):
-            p_, t_, prod = _strict_sums(ea, ar, i, j, k0, min(k0 + chunk, m), one)
-            psum += p_
-            tsum += t_
-            lsum += math.log(prod)
-        pbar = psum / m
-        if objective == 1:
-            return 2.0 * pbar * (1.0 - pbar)
-    return max((_binary_entropy(pbar) - (lsum - tsum) / m) / LN2, 0.0)
+        for jj in range(ln):
+            pbar = ps[jj] * inv_m
+            robot = -(_xlogx(pbar, c) + _xlogx(one - pbar, c))
+            vals[jj] = max((robot - hs[jj] * inv_m) * c[2], zero)
 
 
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_weak_volume(ea, i: int, j: int, dd, c) -> float:
-    """Volume removal of one weak pair: 1 - sum_q (mean_w P_q)^2."""
-    m = ea.shape[1]
-    one = c[0]
-    pa_sum = one - one
-    pb_sum = one - one
-    for k in range(m):
-        a = ea[i, k]
-        b = ea[j, k]
-        sa = a + dd[k] * b
-        sb = b + dd[k] * a
-        q = one / (sa * sb)
-        pa_sum += a * sb * q
-        pb_sum += b * sa * q
-    pa_bar = np.float64(pa_sum) / m
-    pb_bar = np.float64(pb_sum) / m
-    pe_bar = max(1.0 - pa_bar - pb_bar, 0.0)
-    return 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
+# Not inlined: a separate function keeps its own fastmath flags (the callers' comparisons with
+# -inf must not be fast-math).
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _weak_row(ar, cst, i, c, volume, acc, vals):  # noqa: ANN001, ANN202
+    """Information gain (bits) or volume removal of the weak pairs (i, j), j > i, into vals.
 
+    With D = e^delta: P_A = a / (a + D b) = sigma(x - delta), P_B = b / (b + D a), P_E =
+    (D^2 - 1) P_A P_B, and H = (1 - P_B) u + (1 - P_A) v - P_E log(D^2 - 1) with u = -log P_A
+    = max(delta - x, 0) + log(1 + e^-|x - delta|), where log(1 + e^-|z|) = -log max(P_A, 1 - P_A)
+    comes from a polynomial on [1/2, 1] (v likewise): no library calls, so the loop vectorises.
 
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _pair_weak(ea, rr, i: int, j: int, dd, dl, e1, le, c) -> float:
-    """Information gain (bits) of one weak pair; arrays float32 or float64, c = weak_constants.
-
-    With D = e^delta: P_A = a / (a + D b), P_B = b / (b + D a), P_E = (D^2 - 1) P_A P_B, and
-    H = (1 - P_B)(log s_A - log a) + (1 - P_A)(log s_B - log b) - P_E log(D^2 - 1).
-    log s_A = max(log a, log D b) + log1p(min / max), the log1p from a short series, so the
-    loop has no library calls and vectorises (float32 doubles the lanes).
+    Args:
+        ar: (2, M, N) a and R - c, sample-major.
+        cst: (4, M) D, delta, D^2 - 1 and log(D^2 - 1) (0 where delta = 0) per sample.
+        i, c, volume, acc, vals: as `_strict_row`.
     """
-    m = ea.shape[1]
-    one = c[0]
-    two = c[1]
-    pa_sum = one - one
-    pb_sum = one - one
-    h_sum = one - one
+    _prefer_512_bit_vectors()
+    a_all = ar[0]
+    r_all = ar[1]
+    m, n = a_all.shape
+    j0 = i + 1
+    ln = n - j0
+    zero = c[0]
+    one = c[1]
+    pa = acc[0, :ln]
+    pb = acc[1, :ln]
+    hs = acc[2, :ln]
+    for jj in range(ln):
+        pa[jj] = zero
+        pb[jj] = zero
+        hs[jj] = zero
     for k in range(m):
-        a = ea[i, k]
-        b = ea[j, k]
-        db = dd[k] * b
-        da = dd[k] * a
-        sa = a + db
-        sb = b + da
-        ma = max(a, db)
-        mb = max(b, da)
-        # One division for 1/s_A, 1/s_B and the two series arguments.
-        ga = sa * (ma + sa)
-        gb = sb * (mb + sb)
-        q = one / (ga * gb)
-        qa = gb * q
-        qb = ga * q
-        pa = a * (ma + sa) * qa
-        pb = b * (mb + sb) * qb
-        # t = min / max in [0, 1]; u = t / (2 + t) = min / (max + s).
-        ua = (sa - ma) * sa * qa
-        ub = (sb - mb) * sb * qb
-        # log s = log max + 2 atanh(u) (= log(1 + min / max)), from a short series.
-        ri = rr[i, k]
-        rj = rr[j, k]
-        lsa = max(ri, rj + dl[k]) + two * ua * _atanh_series(ua * ua, c)
-        lsb = max(rj, ri + dl[k]) + two * ub * _atanh_series(ub * ub, c)
-        pe = e1[k] * pa * pb
-        h_sum += (one - pb) * (lsa - ri) + (one - pa) * (lsb - rj) - pe * le[k]
-        pa_sum += pa
-        pb_sum += pb
-    pa_bar = np.float64(pa_sum) / m
-    pb_bar = np.float64(pb_sum) / m
-    h_sum = np.float64(h_sum)
-    pe_bar = max(1.0 - pa_bar - pb_bar, 0.0)
-    h_robot = -(_xlogx(pa_bar) + _xlogx(pb_bar) + _xlogx(pe_bar))
-    return max((h_robot - h_sum / m) / LN2, 0.0)
+        a = a_all[k, i]
+        ri = r_all[k, i]
+        dd = cst[0, k]
+        dl = cst[1, k]
+        e1 = cst[2, k]
+        le = cst[3, k]
+        da = dd * a
+        bk = a_all[k, j0:]
+        rk = r_all[k, j0:]
+        if volume:
+            for jj in range(ln):
+                b = bk[jj]
+                pa[jj] += a / (a + dd * b)
+                pb[jj] += b / (b + da)
+        else:
+            for jj in range(ln):
+                b = bk[jj]
+                p_a = a / (a + dd * b)
+                p_b = b / (b + da)
+                x = ri - rk[jj]
+                u = max(dl - x, zero) + _neglog_half(max(p_a, one - p_a), c)
+                v = max(dl + x, zero) + _neglog_half(max(p_b, one - p_b), c)
+                hs[jj] += (one - p_b) * u + (one - p_a) * v - e1 * le * p_a * p_b
+                pa[jj] += p_a
+                pb[jj] += p_b
+    inv_m = c[4]
+    for jj in range(ln):
+        pa_bar = pa[jj] * inv_m
+        pb_bar = pb[jj] * inv_m
+        pe_bar = max(one - pa_bar - pb_bar, zero)
+        if volume:
+            vals[jj] = 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
+        else:
+            robot = -(_xlogx(pa_bar, c) + _xlogx(pb_bar, c) + _xlogx(pe_bar, c))
+            vals[jj] = max((robot - hs[jj] * inv_m) * c[2], zero)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pair_cost(i: int, j: int, n: int, mode: int, eps: float, feats, cost_vec) -> float:
-    """c(Q) of pair (i, j): 0 none, 1 constant, 2 interpretability (Eq. 9), 3 precomputed."""
-    if mode == 0:
-        return 0.0
+def _subtract_cost(vals, i: int, n: int, mode: int, eps: float, feats, cost_vec) -> None:  # noqa: ANN001
+    """vals[j - i - 1] -= c(Q) of pair (i, j): mode 0 none, 1 constant, 2 interpretability
+    (Eq. 9: eps - |psi_i*| + max_{j != i*} |psi_j|), 3 precomputed (condensed order)."""
+    j0 = i + 1
     if mode == 1:
-        return eps
-    if mode == 2:
-        top1 = -1.0
-        top2 = 0.0
-        for c in range(feats.shape[1]):
-            v = abs(feats[i, c] - feats[j, c])
-            if v > top1:
-                top2 = max(top1, 0.0)
-                top1 = v
-            elif v > top2:
-                top2 = v
-        if feats.shape[1] == 1:
+        for jj in range(n - j0):
+            vals[jj] -= eps
+    elif mode == 2:
+        d = feats.shape[1]
+        for jj in range(n - j0):
+            top1 = -1.0
             top2 = 0.0
-        return eps - top1 + top2
-    return cost_vec[i * n - (i * (i + 1)) // 2 + (j - i - 1)]
+            for col in range(d):
+                v = abs(feats[i, col] - feats[j0 + jj, col])
+                if v > top1:
+                    top2 = max(top1, 0.0)
+                    top1 = v
+                elif v > top2:
+                    top2 = v
+            if d == 1:
+                top2 = 0.0
+            vals[jj] -= eps - top1 + top2
+    elif mode == 3:
+        base = i * n - (i * (i + 1)) // 2
+        for jj in range(n - j0):
+            vals[jj] -= cost_vec[base + jj]
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def _best_in_row(i, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mode, eps, feats,
-                 cost_vec, ex_ptr, ex_idx):  # noqa: ANN001, ANN202
-    """(value, j) of the best j > i for row i; j = -1 if every j is excluded.
-
-    A plain (not parfor) function: numba's parfor lowering does not vectorise the weak loop.
-    """
-    n = a.shape[0]
-    best = -1e300
+@njit(cache=True, error_model="numpy", inline="always")
+def _finish_row(vals, i, n, mode, eps, feats, cost_vec, ex_ptr, ex_idx, thresh, out_val, out_j,
+                cand_i, cand_j, cand_v, found):  # noqa: ANN001, ANN202
+    """Cost, exclusions, the row's best (first of ties) and the candidates >= thresh."""
+    j0 = i + 1
+    _subtract_cost(vals, i, n, mode, eps, feats, cost_vec)
+    for p in range(ex_ptr[i], ex_ptr[i + 1]):
+        vals[ex_idx[p] - j0] = -np.inf
+    best = -np.inf
     bj = -1
-    p = ex_ptr[i]
-    pend = ex_ptr[i + 1]
-    for j in range(i + 1, n):
-        while p < pend and ex_idx[p] < j:
-            p += 1
-        if p < pend and ex_idx[p] == j:
-            continue
-        if weak and objective == 0:
-            v = _pair_weak(a, r, i, j, dd, dl, e1, le, c)
-        elif weak:
-            v = _pair_weak_volume(a, i, j, dd, c)
-        else:
-            v = _pair_strict(a, ar, i, j, chunk, objective, c[0])
-        v -= _pair_cost(i, j, n, cost_mode, eps, feats, cost_vec)
-        if v > best:
-            best = v
-            bj = j
-    return best, bj
+    for jj in range(n - j0):
+        if vals[jj] > best:
+            best = vals[jj]
+            bj = j0 + jj
+    out_val[i] = best
+    out_j[i] = bj
+    for jj in range(n - j0):
+        if vals[jj] >= thresh:
+            if found < cand_i.shape[0]:
+                cand_i[found] = i
+                cand_j[found] = j0 + jj
+                cand_v[found] = vals[jj]
+            found += 1
+    return found
 
 
-@njit(cache=True, parallel=True)
-def best_pairs(a, r, weak, dd, dl, e1, le, c, chunk, objective, cost_mode, eps, feats, cost_vec,
-               ex_ptr, ex_idx, out_val, out_j):  # noqa: ANN001, ANN201
-    """For each row i, the best j > i: fills out_val[i], out_j[i] (-1 if every j is excluded).
+@njit(cache=True, nogil=True, error_model="numpy")
+def strict_rows(ar, c, chunk, volume, mode, eps, feats, cost_vec, ex_ptr, ex_idx, rows, thresh,
+                out_val, out_j, cand_i, cand_j, cand_v):  # noqa: ANN001, ANN201
+    """Strict pairs of the given rows: each row's best into out_val/out_j, candidates collected.
+
+    Releases the GIL, so callers run blocks of rows on several threads.
 
     Args:
-        a: (N, M) exp(R - c) per trajectory and sample.
-        r: (N, M) R - c.
-        weak: whether the query is weak (About Equal offered).
-        dd, dl, e1, le: (M,) e^delta, delta, e^{2 delta} - 1 and log(e^{2 delta} - 1) (0 if delta = 0).
-        c: weak_constants of the arrays' float type (a, r, dd, ... may be float32 when weak).
-        chunk: samples per product in the strict kernel.
-        objective: 0 information gain (bits), 1 volume removal.
-        cost_mode, eps, feats, cost_vec: see `_pair_cost`.
-        ex_ptr, ex_idx: excluded j > i per row, CSR with sorted indices.
+        ar, c, chunk, volume: see `_strict_row`.
+        mode, eps, feats, cost_vec: see `_subtract_cost`.
+        ex_ptr, ex_idx: excluded j > i per row, CSR.
+        rows: (B,) int64 rows to score.
+        thresh: pairs with value >= thresh are written to cand_* (as many as fit).
+        out_val, out_j: (N,) float64 / int64, filled at the given rows (-inf / -1 if all
+            excluded).
+        cand_i, cand_j, cand_v: (C,) candidate outputs.
+
+    Returns:
+        The number of candidates (may exceed C: then only the first C were written).
     """
-    n = a.shape[0]
-    ar = a * r
-    for f in prange((n + 1) // 2):
-        # Fold row f with row n - 1 - f so that both threads get the same amount of work.
-        lo = np.int64(f)
-        hi = np.int64(n - 1) - lo
-        v, j = _best_in_row(lo, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mode, eps,
-                            feats, cost_vec, ex_ptr, ex_idx)
-        out_val[lo] = v
-        out_j[lo] = j
-        if hi != lo:
-            v, j = _best_in_row(hi, a, r, ar, weak, dd, dl, e1, le, c, chunk, objective, cost_mode,
-                                eps, feats, cost_vec, ex_ptr, ex_idx)
-            out_val[hi] = v
-            out_j[hi] = j
+    n = ar.shape[2]
+    acc = np.empty((3, n), ar.dtype)
+    vals = np.empty(n)
+    found = 0
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        _strict_row(ar, i, c, chunk, volume, acc, vals)
+        found = _finish_row(vals, i, n, mode, eps, feats, cost_vec, ex_ptr, ex_idx, thresh,
+                            out_val, out_j, cand_i, cand_j, cand_v, found)
+    return found
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def weak_rows(ar, cst, c, volume, mode, eps, feats, cost_vec, ex_ptr, ex_idx, rows, thresh,
+              out_val, out_j, cand_i, cand_j, cand_v):  # noqa: ANN001, ANN201
+    """`strict_rows` for weak pairs; cst as in `_weak_row`."""
+    n = ar.shape[2]
+    acc = np.empty((3, n), ar.dtype)
+    vals = np.empty(n)
+    found = 0
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        _weak_row(ar, cst, i, c, volume, acc, vals)
+        found = _finish_row(vals, i, n, mode, eps, feats, cost_vec, ex_ptr, ex_idx, thresh,
+                            out_val, out_j, cand_i, cand_j, cand_v, found)
+    return found

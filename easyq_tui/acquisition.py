@@ -17,6 +17,9 @@ delta is a scalar or an (M,) array (one threshold per sample, for a learned delt
 
 from __future__ import annotations
 
+import itertools
+import os
+import threading
 from collections.abc import Callable, Collection
 from typing import Any
 
@@ -254,6 +257,124 @@ def _check_pool(features: np.ndarray, w: np.ndarray) -> np.ndarray:
     return f
 
 
+# Pairs per block of rows: a block is the unit of work of a thread and of the progress callback
+# (about 1 ms of float32 work at M = 100), capped so that N = 10,000 still reports ~256 times.
+BLOCK_PAIRS = 16384
+MAX_BLOCKS = 256
+# float32 ranks the pairs only if the rewards (plus delta) stay within e^+-40 (range), and the
+# compiled kernels run in float64 up to e^+-300; wider goes to the numpy reference.
+FLOAT32_RANGE = 40.0
+FLOAT64_RANGE = 300.0
+
+Progress = Callable[[int, int], None]
+
+
+def rank_tolerance(ftype: type, method: str, weak: bool) -> float:
+    """How far (bits, or volume units) a kernel value may be from its float64 value.
+
+    Every pair within twice this of the kernel's best is rescored in float64 with the numpy
+    objective, so `best_pair` returns the float64 best pair. float32: the weak kernel's
+    -log polynomial errs by at most NEGLOG_MAX_ERROR (1.6e-6 nats) per term, and the float32
+    sums, reciprocals and logs by a few 1e-7 (measured max over the tests' pools, including
+    reward ranges up to e^+-40 and per-sample delta: 3.4e-6 bits); the tolerance keeps a
+    factor of about 10 above that.
+    """
+    if ftype is np.float64:
+        return 1e-9
+    from easyq_tui import _kernels
+
+    bound = 3e-5
+    if weak and method == "information":
+        bound += 2 * _kernels.NEGLOG_MAX_ERROR / LN2
+    return bound
+
+
+def _blocks(n: int, rows: np.ndarray | None = None) -> list[tuple[np.ndarray, int]]:
+    """Contiguous row ranges of about equal pair counts: [(rows, pairs)]."""
+    if rows is None:
+        rows = np.arange(n - 1)
+    counts = n - 1 - rows
+    total = int(counts.sum())
+    nb = max(1, min(MAX_BLOCKS, total // BLOCK_PAIRS, len(rows)))
+    edges = np.searchsorted(np.cumsum(counts), np.linspace(0, total, nb + 1)[1:-1], side="right")
+    starts = np.concatenate([[0], edges])
+    return [(part, int(counts[s0:s0 + len(part)].sum()))
+            for s0, part in zip(starts, np.split(rows, edges), strict=True) if len(part)]
+
+
+_EXECUTOR: list[Any] = []
+
+
+def search_threads() -> int:
+    """Threads `best_pair` uses: numba's thread count (NUMBA_NUM_THREADS, or numba.set_num_threads
+    on the calling thread, as `easyq simulate` workers set 1), at most the CPUs."""
+    import numba
+
+    return max(1, min(int(numba.get_num_threads()), os.cpu_count() or 1))
+
+
+def _run_blocks(fn: Callable[[np.ndarray], Any], blocks: list[tuple[np.ndarray, int]],
+                progress: Progress | None) -> list[Any]:
+    """fn(rows) of every block, on the calling thread and search_threads() - 1 helpers (the
+    kernels release the GIL); blocks are handed out one at a time, so a thread that a busy
+    machine slows down does less of the work. progress(done, total) in pairs is called on the
+    calling thread after each of its blocks and at the end."""
+    total = sum(w for _, w in blocks)
+    results: list[Any] = [None] * len(blocks)
+    nthreads = min(search_threads(), len(blocks))
+    if nthreads <= 1:
+        done = 0
+        for b, (rows, weight) in enumerate(blocks):
+            results[b] = fn(rows)
+            done += weight
+            if progress is not None:
+                progress(done, total)
+        return results
+    from concurrent.futures import ThreadPoolExecutor
+
+    counter = itertools.count()
+    lock = threading.Lock()
+    state = {"done": 0, "stop": False}
+
+    def work() -> bool:
+        ran = False
+        while not state["stop"]:
+            b = next(counter)
+            if b >= len(blocks):
+                break
+            results[b] = fn(blocks[b][0])
+            ran = True
+            with lock:
+                state["done"] += blocks[b][1]
+        return ran
+
+    with lock:
+        if not _EXECUTOR or _EXECUTOR[0]._max_workers < nthreads - 1:
+            if _EXECUTOR:
+                _EXECUTOR.pop().shutdown(wait=False)
+            _EXECUTOR.append(ThreadPoolExecutor(max_workers=nthreads - 1,
+                                                thread_name_prefix="easyq-best-pair"))
+    helpers = [_EXECUTOR[0].submit(work) for _ in range(nthreads - 1)]
+    try:
+        while True:
+            b = next(counter)
+            if b >= len(blocks):
+                break
+            results[b] = fn(blocks[b][0])
+            with lock:
+                state["done"] += blocks[b][1]
+                done = state["done"]
+            if progress is not None:
+                progress(done, total)
+    finally:
+        state["stop"] = True  # a failing callback stops the helpers after their block
+        for h in helpers:
+            h.result()
+    if progress is not None:
+        progress(total, total)
+    return results
+
+
 def best_pair(
     features: np.ndarray,
     samples: np.ndarray,
@@ -264,6 +385,7 @@ def best_pair(
     cost: CostFn | None = None,
     rng: np.random.Generator | None = None,
     beta: float | np.ndarray = 1.0,
+    progress: Progress | None = None,
 ) -> tuple[int, int, float]:
     """The best unordered pair of a pool under a method's objective.
 
@@ -278,10 +400,14 @@ def best_pair(
             objective.
         rng: the generator for "random".
         beta: scalar or (M,) rationality.
+        progress: called as progress(done, total), in pairs scored, on the calling thread after
+            each block of rows (about 1/256 of the pool's pairs or 16,384 pairs, whichever is
+            more) and once at the end; an exception it raises stops the search and propagates.
 
     Returns:
         (i, j, value) with i < j (A = features[i], B = features[j]); value is the objective minus
-        cost (for "random": the information gain of the drawn pair, minus its cost).
+        cost (for "random": the information gain of the drawn pair, minus its cost). Ties go to
+        the first pair in row-major order, as in `best_pair_reference`.
 
     Raises:
         EasyqError: unknown method, a pool of fewer than 2, or every pair excluded.
@@ -294,42 +420,110 @@ def best_pair(
     if len(idx) >= n * (n - 1) // 2:
         raise EasyqError("every pair of the pool has been asked")
     if method == "random":
-        return _random_pair(f, w, delta, beta, ptr, idx, cost, rng)
+        pair = _random_pair(f, w, delta, beta, ptr, idx, cost, rng)
+        if progress is not None:
+            progress(n * (n - 1) // 2, n * (n - 1) // 2)
+        return pair
     from easyq_tui import _kernels
 
-    mode, eps, cost_vec = _cost_args(cost, f)
-    r, half = _shifted_rewards(f, w, beta)
-    if half > 300.0:
-        # exp(R - c) would leave double range: fall back to the log-space reference.
-        return best_pair_reference(f, w, delta, method, exclude, cost=cost, beta=beta)
     m = w.shape[0]
     weak = not _is_strict(delta)
     dl = np.broadcast_to(np.asarray(delta, dtype=float), (m,)).astype(float)
     if np.any(dl < 0):
         raise EasyqError("delta must be >= 0")
-    e1 = np.expm1(2 * dl)
-    with np.errstate(divide="ignore"):
-        le = np.where(dl > 0, np.log(np.where(dl > 0, e1, 1.0)), 0.0)
-    # A chunk's product of (a_i + a_j) stays within e^(+-600).
-    chunk = int(max(1, min(m, 600.0 // (half + LN2))))
-    # float32 doubles the SIMD lanes (measured 3x faster). It only ranks the pairs; the winner's
-    # value is recomputed in float64 below. Wide rewards keep float64 (range).
-    ftype = np.float32 if half <= 15.0 and dl.max() <= 10.0 else np.float64
-    a, r, dd, dl, e1, le = (np.ascontiguousarray(x, dtype=ftype)
-                            for x in (np.exp(r), r, np.exp(dl), dl, e1, le))
-    out_val = np.empty(n)
-    out_j = np.empty(n, dtype=np.int64)
-    _kernels.best_pairs(a, r, weak, dd, dl, e1, le, _kernels.weak_constants(ftype), chunk,
-                        0 if method == "information" else 1, mode, eps, f, cost_vec, ptr, idx,
-                        out_val, out_j)
-    out_val[out_j < 0] = -np.inf
-    i = int(np.argmax(out_val))
-    j = int(out_j[i])
-    psi = (f[i] - f[j])[None, :]
-    value = float(OBJECTIVES[method](psi, w, delta, beta)[0])
-    if cost is not None:
-        value -= float(np.asarray(cost(psi), dtype=float)[0])
-    return i, j, value
+    r, half = _shifted_rewards(f, w, beta)
+    reach = half + (float(dl.max()) if weak else 0.0)
+    if reach > FLOAT64_RANGE or (weak and dl.max() > FLOAT64_RANGE / 2):
+        # exp(R - c) would leave double range: the log-space reference.
+        result = best_pair_reference(f, w, delta, method, exclude, cost=cost, beta=beta)
+        if progress is not None:
+            progress(n * (n - 1) // 2, n * (n - 1) // 2)
+        return result
+    ftype = np.float32 if reach <= FLOAT32_RANGE else np.float64
+    mode, eps, cost_vec = _cost_args(cost, f)
+    ar = np.empty((2, m, n), dtype=ftype)
+    ar[1] = r.T
+    ar[0] = np.exp(r.T)
+    c = _kernels.kernel_constants(ftype, m)
+    volume = method == "volume"
+    if weak:
+        e1 = np.expm1(2 * dl)
+        with np.errstate(divide="ignore"):
+            le = np.where(dl > 0, np.log(np.where(dl > 0, e1, 1.0)), 0.0)
+        cst = np.ascontiguousarray(np.stack([np.exp(dl), dl, e1, le]), dtype=ftype)
+
+        def kernel(rows: np.ndarray, thresh: float, cand: tuple) -> int:
+            return _kernels.weak_rows(ar, cst, c, volume, mode, eps, f, cost_vec, ptr, idx, rows,
+                                      thresh, out_val, out_j, *cand)
+    else:
+        chunk = 120 if ftype is np.float32 else 1000  # q >= 1/2: 2^-chunk stays normal
+
+        def kernel(rows: np.ndarray, thresh: float, cand: tuple) -> int:
+            return _kernels.strict_rows(ar, c, chunk, volume, mode, eps, f, cost_vec, ptr, idx,
+                                        rows, thresh, out_val, out_j, *cand)
+
+    out_val = np.full(n, -np.inf)
+    out_j = np.full(n, -1, dtype=np.int64)
+    none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n), progress)
+    # Every pair whose kernel value is within 2 tol of the best (the true best among them) is
+    # rescored in float64; the rows holding them are scored again to list them.
+    thresh = float(out_val.max()) - 2 * rank_tolerance(ftype, method, weak)
+    ci, cj = _candidates(kernel, n, np.flatnonzero(out_val >= thresh), thresh)
+    psi = f[ci] - f[cj]
+    vals = _scores(method, psi, w, delta, beta, cost)
+    k = int(np.argmax(vals))  # candidates are in row-major order: ties go to the first
+    return int(ci[k]), int(cj[k]), float(vals[k])
+
+
+def _candidates(kernel: Callable[..., int], n: int, rows: np.ndarray,
+                thresh: float) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) of the pairs in `rows` with kernel value >= thresh, in row-major order."""
+
+    def collect(block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cap = 256
+        while True:
+            cand = (np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap))
+            found = kernel(block, thresh, cand)
+            if found <= cap:
+                return cand[0][:found], cand[1][:found]
+            cap = found
+
+    parts = _run_blocks(collect, _blocks(n, rows), None)
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _scores(method: str, psi: np.ndarray, w: np.ndarray, delta: float | np.ndarray,
+            beta: float | np.ndarray, cost: CostFn | None, block: int = 20000) -> np.ndarray:
+    """The numpy objective minus cost of each psi (Q, d), in blocks."""
+    out = np.empty(len(psi))
+    for k0 in range(0, len(psi), block):
+        part = psi[k0:k0 + block]
+        v = OBJECTIVES[method](part, w, delta, beta)
+        if cost is not None:
+            v = v - np.asarray(cost(part), dtype=float)
+        out[k0:k0 + block] = v
+    return out
+
+
+def warm_up(weak: bool | None = None) -> None:
+    """Compile (or load from numba's on-disk cache) the kernels of the first question: the
+    posterior sampler and `best_pair`'s float32 kernel (strict, weak or, with None, both).
+
+    A fresh install otherwise pays the compilation inside its first question. Call it early
+    and off the main thread, e.g. while the pool loads:
+    `threading.Thread(target=acquisition.warm_up, args=(weak,), daemon=True).start()`;
+    numba's compiler lock makes a concurrent first `best_pair` wait for it, not compile twice.
+    """
+    from easyq_tui.posterior import sample_posterior
+
+    rng = np.random.default_rng(0)
+    f = rng.standard_normal((6, 2))
+    w = rng.standard_normal((8, 2)) * 0.3
+    for delta in ([0.0, 1.0] if weak is None else [1.0 if weak else 0.0]):
+        best_pair(f, w, delta)
+    psi = f[:3] - f[3:]
+    sample_posterior(psi, np.array([0, 1, 2]), np.ones(3, bool), rng)
 
 
 def _random_pair(f: np.ndarray, w: np.ndarray, delta: float | np.ndarray,

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from easyq_tui.acquisition import (
+    FLOAT32_RANGE,
     best_pair,
     best_pair_reference,
     information_gain,
@@ -148,29 +149,147 @@ def test_bad_input() -> None:
         best_pair(np.zeros((3, 3)), w)
 
 
-@pytest.mark.parametrize("weak", [False, True])
-def test_float32_kernel_ranks_like_float64(weak) -> None:  # noqa: ANN001
-    """The kernel ranks in float32; every row's best value matches float64 within 1e-5."""
+def _kernel_values(f, w, delta, beta, ftype, volume=False):  # noqa: ANN001, ANN202
+    """Every pair's kernel value (condensed order), straight from the row functions."""
     from easyq_tui import _kernels
+    from easyq_tui.acquisition import _shifted_rewards
 
-    rng = np.random.default_rng(15)
-    n, m = 150, 100
-    f = rng.normal(size=(n, 4))
-    w = uniform_ball(m, 4, rng)
-    r = f @ w.T
-    r -= (r.max(0) + r.min(0)) / 2
-    dl = rng.uniform(0.0, 2.0, m) if weak else np.zeros(m)
+    m, n = len(w), len(f)
+    r, _ = _shifted_rewards(f, w, beta)
+    ar = np.empty((2, m, n), ftype)
+    ar[1] = r.T
+    ar[0] = np.exp(r.T)
+    c = _kernels.kernel_constants(ftype, m)
+    dl = np.broadcast_to(np.asarray(delta, float), (m,)).astype(float)
     e1 = np.expm1(2 * dl)
     le = np.log(np.where(dl > 0, e1, 1.0))
-    out = {}
-    for ftype in (np.float32, np.float64):
-        arrs = [np.ascontiguousarray(x, dtype=ftype) for x in (np.exp(r), r, np.exp(dl), dl, e1, le)]
-        vals, js = np.empty(n), np.empty(n, dtype=np.int64)
-        _kernels.best_pairs(arrs[0], arrs[1], weak, *arrs[2:], _kernels.weak_constants(ftype), m,
-                            0, 0, 0.0, f, np.zeros(0), np.zeros(n + 1, dtype=np.int64),
-                            np.zeros(0, dtype=np.int64), vals, js)
-        out[ftype] = vals[:-1]
-    np.testing.assert_allclose(out[np.float32], out[np.float64], atol=1e-5)
+    cst = np.ascontiguousarray(np.stack([np.exp(dl), dl, e1, le]), dtype=ftype)
+    acc, vals, out = np.empty((3, n), ftype), np.empty(n), []
+    for i in range(n - 1):
+        if np.any(dl > 0):
+            _kernels._weak_row(ar, cst, i, c, volume, acc, vals)
+        else:
+            _kernels._strict_row(ar, i, c, 120 if ftype is np.float32 else 1000, volume, acc, vals)
+        out.append(vals[:n - 1 - i].copy())
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize(("delta", "scale", "m"), [
+    (0.0, 1.0, 100), (1.0, 1.0, 100), ("per-sample", 1.0, 37), (0.0, 12.0, 250), (2.0, 12.0, 3),
+    ("per-sample", 0.1, 1),
+])
+def test_float32_values_within_rank_tolerance(delta, scale, m) -> None:  # noqa: ANN001
+    """float32 only ranks: every pair's value is within rank_tolerance of float64 (the window
+    `best_pair` rescores), and the float64 kernel matches the numpy objective to 1e-10."""
+    from easyq_tui.acquisition import rank_tolerance
+
+    rng = np.random.default_rng(15)
+    n = 90
+    f = rng.normal(size=(n, 4)) * scale
+    w = uniform_ball(m, 4, rng)
+    d, b = _params(delta, "per-sample" if scale <= 1 else 1.0, m)
+    weak = np.any(np.asarray(d) > 0)
+    r = (f @ w.T) * b
+    assert (r.max(0) - r.min(0)).max() / 2 + np.max(d) <= FLOAT32_RANGE  # the float32 path
     ii, jj = np.triu_indices(n, 1)
-    exact = information_gain(f[ii] - f[jj], w, dl if weak else 0.0)
-    assert out[np.float64].max() == pytest.approx(exact.max(), abs=1e-10)
+    for method, volume in (("information", False), ("volume", True)):
+        exact = (volume_removal if volume else information_gain)(f[ii] - f[jj], w, d, b)
+        v32 = _kernel_values(f, w, d, b, np.float32, volume)
+        v64 = _kernel_values(f, w, d, b, np.float64, volume)
+        assert np.abs(v32 - exact).max() < rank_tolerance(np.float32, method, weak) / 5
+        np.testing.assert_allclose(v64, exact, atol=1e-10)
+
+
+def _near_ties(weak: bool, seed: int):  # noqa: ANN202
+    """A pool whose best pairs are hundreds of near-copies of one pair, their values spread over
+    ~1e-5 bits: float32 cannot order them (its error is ~1e-6), float64 can."""
+    rng = np.random.default_rng(seed)
+    f = rng.normal(size=(60, 4))
+    w = uniform_ball(100, 4, rng)
+    delta = 1.0 if weak else 0.0
+    i, j, _ = best_pair_reference(f, w, delta)
+    copies = [f[i] + rng.normal(size=(25, 4)) * 3e-5, f[j] + rng.normal(size=(25, 4)) * 3e-5]
+    return np.concatenate([f, *copies]), w, delta
+
+
+@pytest.mark.parametrize("weak", [False, True])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_near_ties_pick_the_float64_best(weak, seed) -> None:  # noqa: ANN001
+    f, w, delta = _near_ties(weak, seed)
+    ii, jj = np.triu_indices(len(f), 1)
+    exact = information_gain(f[ii] - f[jj], w, delta)
+    top = np.sort(exact)[::-1]
+    assert top[0] - top[200] < 1e-4  # hundreds of pairs within float32's reach of the best
+    i, j, v = best_pair(f, w, delta)
+    k = int(np.argmax(exact))
+    assert (i, j) == (ii[k], jj[k])
+    assert v == pytest.approx(exact[k], abs=1e-12)
+
+
+def test_progress_callback() -> None:
+    """progress(done, total) in pairs, from the calling thread, rising to (total, total)."""
+    import threading
+
+    rng = np.random.default_rng(16)
+    f = rng.normal(size=(700, 4))
+    w = uniform_ball(50, 4, rng)
+    total = 700 * 699 // 2
+    for delta in (0.0, 1.0):
+        calls = []
+        result = best_pair(f, w, delta, progress=lambda d, t: calls.append((d, t, threading.get_ident())))
+        assert result == best_pair(f, w, delta)
+        assert len(calls) > 2
+        assert calls[-1][:2] == (total, total)
+        assert all(t == total and c == threading.get_ident() for _, t, c in calls)
+        done = [d for d, _, _ in calls]
+        assert done == sorted(done) and 0 < done[0] < total
+
+    class Stop(Exception):
+        pass
+
+    def stop(done: int, total: int) -> None:
+        raise Stop
+
+    with pytest.raises(Stop):
+        best_pair(f, w, progress=stop)
+    assert best_pair(f, w, method="random", rng=np.random.default_rng(0),
+                     progress=lambda d, t: calls.append((d, t))) is not None
+    assert calls[-1] == (total, total)
+
+
+def test_one_thread_gives_the_same_pair() -> None:
+    import numba
+
+    rng = np.random.default_rng(17)
+    f = rng.normal(size=(600, 4))
+    w = uniform_ball(100, 4, rng)
+    d = rng.uniform(0.0, 2.0, 100)
+    exclude = [(0, 5), (7, 3)]
+    many = [best_pair(f, w, delta, exclude=exclude) for delta in (0.0, d)]
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one = [best_pair(f, w, delta, exclude=exclude) for delta in (0.0, d)]
+    finally:
+        numba.set_num_threads(before)
+    assert one == many
+
+
+@pytest.mark.parametrize("m", [1, 3, 37, 250])
+def test_sample_counts(m) -> None:  # noqa: ANN001
+    """M not a multiple of 4 (the unrolled loop's remainder) and M > 120 (several products)."""
+    rng = np.random.default_rng(18)
+    f = rng.normal(size=(30, 3))
+    w = uniform_ball(m, 3, rng)
+    for delta in (0.0, 1.0):
+        i, j, v = best_pair(f, w, delta)
+        bi, bj, bv = brute_force(f, w, delta)
+        assert (i, j) == (bi, bj)
+        assert v == pytest.approx(bv, abs=1e-9)
+
+
+def test_warm_up() -> None:
+    from easyq_tui.acquisition import warm_up
+
+    warm_up()
+    warm_up(weak=True)
