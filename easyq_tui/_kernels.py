@@ -193,7 +193,7 @@ def _log(x):  # noqa: ANN001, ANN202
     raise NotImplementedError("only callable from compiled code")
 
 
-@overload(_log, inline="always", fastmath=True)
+@overload(_log, fastmath=True)
 def _log_impl(x):  # noqa: ANN001, ANN202
     if isinstance(x, types.Float) and x.bitwidth == 32:
         def log32(x):  # noqa: ANN001, ANN202
@@ -229,7 +229,7 @@ def _neglog_half(m, c):  # noqa: ANN001, ANN202
     raise NotImplementedError("only callable from compiled code")
 
 
-@overload(_neglog_half, inline="always", fastmath=True)
+@overload(_neglog_half, fastmath=True)
 def _neglog_half_impl(m, c):  # noqa: ANN001, ANN202
     if isinstance(m, types.Float) and m.bitwidth == 32:
         def neglog32(m, c):  # noqa: ANN001, ANN202
@@ -248,7 +248,7 @@ def _neglog_half_impl(m, c):  # noqa: ANN001, ANN202
     return neglog64
 
 
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+@njit(cache=True, fastmath=True, error_model="numpy")
 def _xlogx(p, c):  # noqa: ANN001, ANN202
     """p log p for p in [0, 1] (clamped), 0 at 0; no branches, so loops of it vectorise."""
     p = min(max(p, c[0]), c[1])
@@ -438,7 +438,7 @@ def _weak_row(ar, cst, i, c, volume, acc, vals):  # noqa: ANN001, ANN202
             vals[jj] = max((robot - hs[jj] * inv_m) * c[2], zero)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _subtract_cost(vals, i: int, n: int, mode: int, eps: float, feats, cost_vec) -> None:  # noqa: ANN001
     """vals[j - i - 1] -= c(Q) of pair (i, j): mode 0 none, 1 constant, 2 interpretability
     (Eq. 9: eps - |psi_i*| + max_{j != i*} |psi_j|), 3 precomputed (condensed order)."""
@@ -467,7 +467,7 @@ def _subtract_cost(vals, i: int, n: int, mode: int, eps: float, feats, cost_vec)
             vals[jj] -= cost_vec[base + jj]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _finish_row(vals, i, n, mode, eps, feats, cost_vec, ex_ptr, ex_idx, thresh, out_val, out_j,
                 cand_i, cand_j, cand_v, found):  # noqa: ANN001, ANN202
     """Cost, exclusions, the row's best (first of ties) and the candidates >= thresh."""
@@ -516,7 +516,7 @@ def strict_rows(ar, c, chunk, volume, mode, eps, feats, cost_vec, ex_ptr, ex_idx
     n = ar.shape[2]
     acc = np.empty((3, n), ar.dtype)
     vals = np.empty(n)
-    found = 0
+    found = np.int64(0)  # not a literal 0: one compiled _finish_row, not two
     for r in range(rows.shape[0]):
         i = rows[r]
         _strict_row(ar, i, c, chunk, volume, acc, vals)
@@ -532,7 +532,7 @@ def weak_rows(ar, cst, c, volume, mode, eps, feats, cost_vec, ex_ptr, ex_idx, ro
     n = ar.shape[2]
     acc = np.empty((3, n), ar.dtype)
     vals = np.empty(n)
-    found = 0
+    found = np.int64(0)  # not a literal 0: one compiled _finish_row, not two
     for r in range(rows.shape[0]):
         i = rows[r]
         _weak_row(ar, cst, i, c, volume, acc, vals)

@@ -202,13 +202,13 @@ def test_float32_values_within_rank_tolerance(delta, scale, m) -> None:  # noqa:
 
 def _near_ties(weak: bool, seed: int):  # noqa: ANN202
     """A pool whose best pairs are hundreds of near-copies of one pair, their values spread over
-    ~1e-5 bits: float32 cannot order them (its error is ~1e-6), float64 can."""
+    ~3e-7 bits: float32 cannot order them (its error is up to ~3e-6), float64 can."""
     rng = np.random.default_rng(seed)
     f = rng.normal(size=(60, 4))
     w = uniform_ball(100, 4, rng)
     delta = 1.0 if weak else 0.0
     i, j, _ = best_pair_reference(f, w, delta)
-    copies = [f[i] + rng.normal(size=(25, 4)) * 3e-5, f[j] + rng.normal(size=(25, 4)) * 3e-5]
+    copies = [f[i] + rng.normal(size=(25, 4)) * 1e-6, f[j] + rng.normal(size=(25, 4)) * 1e-6]
     return np.concatenate([f, *copies]), w, delta
 
 
@@ -219,7 +219,7 @@ def test_near_ties_pick_the_float64_best(weak, seed) -> None:  # noqa: ANN001
     ii, jj = np.triu_indices(len(f), 1)
     exact = information_gain(f[ii] - f[jj], w, delta)
     top = np.sort(exact)[::-1]
-    assert top[0] - top[200] < 1e-4  # hundreds of pairs within float32's reach of the best
+    assert top[0] - top[100] < 1e-6  # a hundred pairs within float32's error of the best
     i, j, v = best_pair(f, w, delta)
     k = int(np.argmax(exact))
     assert (i, j) == (ii[k], jj[k])
