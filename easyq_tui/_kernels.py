@@ -152,10 +152,11 @@ _LOGF_C = (np.float32(0.70710678), np.float32(-2.12194440e-4), np.float32(0.5),
 _I23, _I126, _IMANT, _IHALF = np.int32(23), np.int32(126), np.int32(0x007FFFFF), np.int32(0x3F000000)
 
 
-def kernel_constants(dtype: type, m: int) -> tuple:
-    """(0, 1, 1/ln 2, 3/4, 1/M) in the kernel's float type, so float32 loops stay float32
-    (numba promotes float32 op int64 to float64)."""
-    return tuple(dtype(v) for v in (0.0, 1.0, 1.0 / LN2, 0.75, 1.0 / m))
+def kernel_constants(dtype: type, m: int, pad: int = 0) -> tuple:
+    """(0, 1, 1/ln 2, 3/4, 1/M, pad/2, pad ln 2) in the kernel's float type, so float32 loops
+    stay float32 (numba promotes float32 op int64 to float64); pad: neutral samples appended
+    to the strict kernel's M (see `_strict_row`)."""
+    return tuple(dtype(v) for v in (0.0, 1.0, 1.0 / LN2, 0.75, 1.0 / m, pad / 2, pad * LN2))
 
 
 @intrinsic
@@ -267,11 +268,16 @@ def _strict_row(ar, i, c, chunk, volume, acc, vals):  # noqa: ANN001, ANN202
     so a chunk of up to 120 factors stays in float32's range): per (pair, sample) one
     reciprocal and a few multiply-adds, per pair a log per chunk.
 
+    The samples are swept four at a time, so M must be a multiple of 4: the caller pads with
+    neutral samples (a = 1, R = 0 for every trajectory), each adding exactly 1/2 to sum p and
+    log 2 to the entropy sum, which c[5] and c[6] take off again (one loop instead of a loop
+    and its remainder: less code to compile).
+
     Args:
         ar: (2, M, N) a and R - c, sample-major.
         i: the row.
         c: kernel_constants of ar's type.
-        chunk: samples per product.
+        chunk: samples per product, a multiple of 4.
         volume: volume removal instead of information gain.
         acc: (3, >= N - i - 1) scratch of ar's type.
         vals: (>= N - i - 1,) float64 out: vals[j - i - 1] for pair (i, j).
@@ -296,7 +302,7 @@ def _strict_row(ar, i, c, chunk, volume, acc, vals):  # noqa: ANN001, ANN202
             pr[jj] = one
         k = k0
         # Four samples per sweep: a quarter of the scratch loads and stores.
-        while k + 4 <= k1:
+        while k < k1:
             a0 = a_all[k, i]
             r0 = r_all[k, i]
             a1 = a_all[k + 1, i]
@@ -342,31 +348,18 @@ def _strict_row(ar, i, c, chunk, volume, acc, vals):  # noqa: ANN001, ANN202
                 hs[jj] += h
                 pr[jj] *= pq
             k += 4
-        while k < k1:
-            a0 = a_all[k, i]
-            r0 = r_all[k, i]
-            b0 = a_all[k, j0:]
-            s0 = r_all[k, j0:]
-            for jj in range(ln):
-                b = b0[jj]
-                inv = one / (a0 + b)
-                q = max(a0, b) * inv
-                ps[jj] += a0 * inv
-                hs[jj] += (one - q) * abs(r0 - s0[jj])
-                pr[jj] *= q
-            k += 1
         for jj in range(ln):
             hs[jj] -= _log(pr[jj])
     inv_m = c[4]
     if volume:
         for jj in range(ln):
-            pbar = ps[jj] * inv_m
+            pbar = (ps[jj] - c[5]) * inv_m
             vals[jj] = 2.0 * pbar * (one - pbar)
     else:
         for jj in range(ln):
-            pbar = ps[jj] * inv_m
+            pbar = (ps[jj] - c[5]) * inv_m
             robot = -(_xlogx(pbar, c) + _xlogx(one - pbar, c))
-            vals[jj] = max((robot - hs[jj] * inv_m) * c[2], zero)
+            vals[jj] = max((robot - (hs[jj] - c[6]) * inv_m) * c[2], zero)
 
 
 # Not inlined: a separate function keeps its own fastmath flags (the callers' comparisons with
@@ -388,7 +381,8 @@ def _weak_row(ar, cst, i, c, volume, acc, vals):  # noqa: ANN001, ANN202
     _prefer_512_bit_vectors()
     a_all = ar[0]
     r_all = ar[1]
-    m, n = a_all.shape
+    n = a_all.shape[1]
+    m = cst.shape[1]
     j0 = i + 1
     ln = n - j0
     zero = c[0]

@@ -375,6 +375,36 @@ def _run_blocks(fn: Callable[[np.ndarray], Any], blocks: list[tuple[np.ndarray, 
     return results
 
 
+def kernel_inputs(r: np.ndarray, delta: np.ndarray | None,
+                  ftype: type) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """The kernels' arrays from the shifted rewards r (N, M) (see `_shifted_rewards`).
+
+    Args:
+        r: (N, M) R - c.
+        delta: (M,) per-sample delta for weak queries, None for strict.
+        ftype: np.float32 or np.float64.
+
+    Returns:
+        ar (2, M', N) exp(r) and r sample-major (strict: M' = M padded to a multiple of 4 with
+        neutral samples a = 1, R = 0); cst (4, M) e^delta, delta, e^{2 delta} - 1 and
+        log(e^{2 delta} - 1) (0 where delta = 0; empty for strict); the kernel constants.
+    """
+    from easyq_tui import _kernels
+
+    n, m = r.shape
+    pad = 0 if delta is not None else -m % 4
+    ar = np.zeros((2, m + pad, n), dtype=ftype)
+    ar[1, :m] = r.T
+    ar[0] = np.exp(ar[1].astype(float))
+    if delta is None:
+        return ar, np.zeros((4, 0), dtype=ftype), _kernels.kernel_constants(ftype, m, pad)
+    e1 = np.expm1(2 * delta)
+    with np.errstate(divide="ignore"):
+        le = np.where(delta > 0, np.log(np.where(delta > 0, e1, 1.0)), 0.0)
+    cst = np.ascontiguousarray(np.stack([np.exp(delta), delta, e1, le]), dtype=ftype)
+    return ar, cst, _kernels.kernel_constants(ftype, m)
+
+
 def best_pair(
     features: np.ndarray,
     samples: np.ndarray,
@@ -441,17 +471,9 @@ def best_pair(
         return result
     ftype = np.float32 if reach <= FLOAT32_RANGE else np.float64
     mode, eps, cost_vec = _cost_args(cost, f)
-    ar = np.empty((2, m, n), dtype=ftype)
-    ar[1] = r.T
-    ar[0] = np.exp(r.T)
-    c = _kernels.kernel_constants(ftype, m)
+    ar, cst, c = kernel_inputs(r, dl if weak else None, ftype)
     volume = method == "volume"
     if weak:
-        e1 = np.expm1(2 * dl)
-        with np.errstate(divide="ignore"):
-            le = np.where(dl > 0, np.log(np.where(dl > 0, e1, 1.0)), 0.0)
-        cst = np.ascontiguousarray(np.stack([np.exp(dl), dl, e1, le]), dtype=ftype)
-
         def kernel(rows: np.ndarray, thresh: float, cand: tuple) -> int:
             return _kernels.weak_rows(ar, cst, c, volume, mode, eps, f, cost_vec, ptr, idx, rows,
                                       thresh, out_val, out_j, *cand)

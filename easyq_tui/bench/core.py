@@ -1,8 +1,10 @@
-"""Benchmark of the learning core (issue 2): best_pair, the direct Eq. 4 baseline, the posterior.
+"""Benchmark of the learning core (issues 2, 19): best_pair, the direct Eq. 4 baseline, the posterior.
 
 Everything is measured in one run on the same data: a pool of N = 1000 random trajectories'
-features (499,500 pairs), d = 4, and M = 100 posterior samples after 30 simulated answers.
-Reports medians in ms, ratios against the baselines and whether each target is met.
+features (499,500 pairs), d = 4, and M = 100 posterior samples after 30 simulated answers;
+then best_pair's scaling over N = 1000, 2000, 4000, 10,000 (the same samples), and the first
+call in a fresh process with an empty numba cache. Reports medians in ms, ratios against the
+baselines and whether each target is met.
 """
 
 from __future__ import annotations
@@ -20,11 +22,15 @@ from typing import Any
 import numpy as np
 
 TARGETS = {
-    "speedup_strict_min": 50.0,       # best_pair strict vs the direct numpy Eq. 4
-    "weak_over_strict_max": 2.0,
+    "speedup_strict_min": 250.0,      # best_pair strict vs the direct numpy Eq. 4 (issue 19)
+    "weak_over_strict_max": 1.5,
+    "weak_4000_ms_max": 300.0,        # N = 4000: 8 million pairs
+    "weak_10000_ms_max": 2000.0,      # N = 10,000: 50 million pairs
+    "cold_first_call_s_max": 3.0,     # import + best_pair (N = 1000), empty numba cache
     "posterior_ms_max": 20.0,
     "peak_extra_mb_max": 100.0,
 }
+SCALING_POOLS = (1000, 2000, 4000, 10000)
 
 
 def _median_ms(fn: Callable[[], Any], repeats: int) -> float:
@@ -148,16 +154,69 @@ print(json.dumps({"import_s": t1 - t0, "best_pair_s": t2 - t1, "posterior_s": t3
 """
 
 
+_FIRST_QUESTION_SNIPPET = """
+import json, sys, time
+t0 = time.perf_counter()
+import numpy as np
+from easyq_tui.acquisition import best_pair
+rng = np.random.default_rng(0)
+f = rng.standard_normal((1000, 4)); w = rng.standard_normal((100, 4)) * 0.4
+t1 = time.perf_counter(); best_pair(f, w, float(sys.argv[1]))
+t2 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "best_pair_s": t2 - t1, "total_s": t2 - t0}))
+"""
+
+
+def _fresh(snippet: str, cache: str, *args: str) -> dict[str, float]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    proc = subprocess.run([sys.executable, "-c", snippet, *args], env=env, capture_output=True,
+                          text=True, check=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def compile_seconds() -> dict[str, float]:
-    """First-call cost in a fresh process: with an empty numba cache, then with it filled."""
+    """First-call cost in a fresh process: with an empty numba cache, then with it filled.
+
+    `cold_best_pair_{strict,weak}_s`: a fresh `python -c` that imports easyq_tui.acquisition
+    and calls best_pair once on N = 1000, M = 100 (the first question's search), wall time
+    from before the import, each with its own empty cache; `cold_first_call_s` /
+    `cached_first_call_s`: best_pair strict + weak + the posterior sampler on tiny inputs
+    (the measure of issue 2).
+    """
     out: dict[str, float] = {}
+    for kind, delta in (("strict", "0.0"), ("weak", "1.0")):
+        with tempfile.TemporaryDirectory(prefix="easyq-numba-") as cache:
+            out[f"cold_best_pair_{kind}_s"] = round(
+                _fresh(_FIRST_QUESTION_SNIPPET, cache, delta)["total_s"], 3)
+            out[f"cached_best_pair_{kind}_s"] = round(
+                _fresh(_FIRST_QUESTION_SNIPPET, cache, delta)["total_s"], 3)
     with tempfile.TemporaryDirectory(prefix="easyq-numba-") as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("cold", "cached"):
-            proc = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET], env=env,
-                                  capture_output=True, text=True, check=True)
-            res = json.loads(proc.stdout.strip().splitlines()[-1])
+            res = _fresh(_COMPILE_SNIPPET, cache)
             out[f"{label}_first_call_s"] = round(res["best_pair_s"] + res["posterior_s"], 3)
+    return out
+
+
+def scaling(w: np.ndarray, pools: tuple[int, ...], quick: bool) -> dict[str, Any]:
+    """best_pair strict and weak (delta = 1) over pools of N random trajectories: medians (ms),
+    interleaved, 5 / 3 / 3 / 3 runs at N = 1000 / 2000 / 4000 / 10,000 (1 with `quick`)."""
+    from easyq_tui.acquisition import best_pair
+
+    out: dict[str, Any] = {}
+    rng = np.random.default_rng(1)
+    for n in pools:
+        f = rng.standard_normal((n, w.shape[1]))
+        runs = 1 if quick else (5 if n <= 1000 else 3)
+        times: dict[str, list[float]] = {"strict": [], "weak": []}
+        for _ in range(runs):
+            for kind, delta in (("strict", 0.0), ("weak", 1.0)):
+                t = time.perf_counter()
+                best_pair(f, w, delta)
+                times[kind].append((time.perf_counter() - t) * 1e3)
+        out[str(n)] = {"pairs": n * (n - 1) // 2, "runs": runs,
+                       **{f"{k}_ms": float(np.median(v)) for k, v in times.items()},
+                       "weak_over_strict": float(np.median(times["weak"]) / np.median(times["strict"])),
+                       "load_average": list(os.getloadavg())}
     return out
 
 
@@ -230,12 +289,20 @@ def run(quick: bool = False) -> dict[str, Any]:
     res["published_sampler_ms"] = _median_ms(
         lambda: published_sampler(psi, answers, weak, rng), 1)
     res["posterior_speedup"] = res["published_sampler_ms"] / res["posterior_30_answers_ms"]
+    res["scaling"] = scaling(w, SCALING_POOLS[:3] if quick else SCALING_POOLS, quick)
     res["compile"] = {"skipped": "--quick"} if quick else compile_seconds()
 
     res["targets"] = TARGETS
+    big = res["scaling"]
     res["targets_met"] = {
         "speedup_strict": res["speedup_strict"] >= TARGETS["speedup_strict_min"],
         "weak_over_strict": res["weak_over_strict"] <= TARGETS["weak_over_strict_max"],
+        "weak_4000_ms": big["4000"]["weak_ms"] <= TARGETS["weak_4000_ms_max"],
+        "weak_10000_ms": ("10000" in big
+                          and big["10000"]["weak_ms"] <= TARGETS["weak_10000_ms_max"]),
+        "cold_first_call_s": (not quick and max(res["compile"]["cold_best_pair_strict_s"],
+                                                res["compile"]["cold_best_pair_weak_s"])
+                              <= TARGETS["cold_first_call_s_max"]),
         "posterior_ms": res["posterior_30_answers_ms"] <= TARGETS["posterior_ms_max"],
         "peak_extra_mb": res["peak_extra_mb"] <= TARGETS["peak_extra_mb_max"],
     }

@@ -152,21 +152,16 @@ def test_bad_input() -> None:
 def _kernel_values(f, w, delta, beta, ftype, volume=False):  # noqa: ANN001, ANN202
     """Every pair's kernel value (condensed order), straight from the row functions."""
     from easyq_tui import _kernels
-    from easyq_tui.acquisition import _shifted_rewards
+    from easyq_tui.acquisition import _shifted_rewards, kernel_inputs
 
     m, n = len(w), len(f)
     r, _ = _shifted_rewards(f, w, beta)
-    ar = np.empty((2, m, n), ftype)
-    ar[1] = r.T
-    ar[0] = np.exp(r.T)
-    c = _kernels.kernel_constants(ftype, m)
     dl = np.broadcast_to(np.asarray(delta, float), (m,)).astype(float)
-    e1 = np.expm1(2 * dl)
-    le = np.log(np.where(dl > 0, e1, 1.0))
-    cst = np.ascontiguousarray(np.stack([np.exp(dl), dl, e1, le]), dtype=ftype)
+    weak = np.any(dl > 0)
+    ar, cst, c = kernel_inputs(r, dl if weak else None, ftype)
     acc, vals, out = np.empty((3, n), ftype), np.empty(n), []
     for i in range(n - 1):
-        if np.any(dl > 0):
+        if weak:
             _kernels._weak_row(ar, cst, i, c, volume, acc, vals)
         else:
             _kernels._strict_row(ar, i, c, 120 if ftype is np.float32 else 1000, volume, acc, vals)
