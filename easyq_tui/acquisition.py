@@ -265,6 +265,10 @@ MAX_BLOCKS = 256
 # compiled kernels run in float64 up to e^+-300; wider goes to the numpy reference.
 FLOAT32_RANGE = 40.0
 FLOAT64_RANGE = 300.0
+# Near-ties within the float32 tolerance are rescored with the numpy objective while their rows
+# hold at most this many pairs (and they number at most a tenth of it); beyond, their rows are
+# scored again by the float64 kernel.
+RESCORE_PAIRS = 200_000
 
 Progress = Callable[[int, int], None]
 
@@ -277,14 +281,16 @@ def rank_tolerance(ftype: type, method: str, weak: bool) -> float:
     -log polynomial errs by at most NEGLOG_MAX_ERROR (1.6e-6 nats) per term, and the float32
     sums, reciprocals and logs by a few 1e-7 (measured max over the tests' pools, including
     reward ranges up to e^+-40 and per-sample delta: 3.4e-6 bits); the tolerance keeps a
-    factor of about 10 above that.
+    factor of about 10 above that. Volume removal: 3.7e-7 measured, 3e-6 allowed.
     """
     if ftype is np.float64:
         return 1e-9
     from easyq_tui import _kernels
 
+    if method == "volume":
+        return 3e-6  # measured max error 3.7e-7: no logs, only sums of probabilities
     bound = 3e-5
-    if weak and method == "information":
+    if weak:
         bound += 2 * _kernels.NEGLOG_MAX_ERROR / LN2
     return bound
 
@@ -471,31 +477,43 @@ def best_pair(
         return result
     ftype = np.float32 if reach <= FLOAT32_RANGE else np.float64
     mode, eps, cost_vec = _cost_args(cost, f)
-    ar, cst, c = kernel_inputs(r, dl if weak else None, ftype)
     volume = method == "volume"
-    if weak:
-        def kernel(rows: np.ndarray, thresh: float, cand: tuple) -> int:
-            return _kernels.weak_rows(ar, cst, c, volume, mode, eps, f, cost_vec, ptr, idx, rows,
-                                      thresh, out_val, out_j, *cand)
-    else:
-        chunk = 120 if ftype is np.float32 else 1000  # q >= 1/2: 2^-chunk stays normal
+
+    def make_kernel(ft: type) -> tuple[Callable[..., int], np.ndarray, np.ndarray]:
+        ar, cst, c = kernel_inputs(r, dl if weak else None, ft)
+        vals = np.full(n, -np.inf)
+        js = np.full(n, -1, dtype=np.int64)
+        chunk = 120 if ft is np.float32 else 1000  # q >= 1/2: 2^-chunk stays normal
 
         def kernel(rows: np.ndarray, thresh: float, cand: tuple) -> int:
+            if weak:
+                return _kernels.weak_rows(ar, cst, c, volume, mode, eps, f, cost_vec, ptr, idx,
+                                          rows, thresh, vals, js, *cand)
             return _kernels.strict_rows(ar, c, chunk, volume, mode, eps, f, cost_vec, ptr, idx,
-                                        rows, thresh, out_val, out_j, *cand)
+                                        rows, thresh, vals, js, *cand)
+        return kernel, vals, js
 
-    out_val = np.full(n, -np.inf)
-    out_j = np.full(n, -1, dtype=np.int64)
+    kernel, out_val, out_j = make_kernel(ftype)
     none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
     _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n), progress)
     # Every pair whose kernel value is within 2 tol of the best (the true best among them) is
-    # rescored in float64; the rows holding them are scored again to list them.
+    # rescored in float64: listed (their rows scored again) and rescored with the numpy
+    # objective when they are few; when many rows hold them (near-ties by the thousand, as
+    # volume removal's at the prior: Theorem 1), those rows are scored again in float64.
     thresh = float(out_val.max()) - 2 * rank_tolerance(ftype, method, weak)
-    ci, cj = _candidates(kernel, n, np.flatnonzero(out_val >= thresh), thresh)
-    psi = f[ci] - f[cj]
-    vals = _scores(method, psi, w, delta, beta, cost)
-    k = int(np.argmax(vals))  # candidates are in row-major order: ties go to the first
-    return int(ci[k]), int(cj[k]), float(vals[k])
+    rows = np.flatnonzero(out_val >= thresh)
+    if ftype is np.float32 and int((n - 1 - rows).sum()) <= RESCORE_PAIRS:
+        ci, cj = _candidates(kernel, n, rows, thresh)
+        if len(ci) <= RESCORE_PAIRS // 10:
+            vals = _scores(method, f[ci] - f[cj], w, delta, beta, cost)
+            k = int(np.argmax(vals))  # candidates are in row-major order: ties go to the first
+            return int(ci[k]), int(cj[k]), float(vals[k])
+    if ftype is np.float32:
+        kernel, out_val, out_j = make_kernel(np.float64)
+        _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n, rows), None)
+    i = int(rows[np.argmax(out_val[rows])])
+    j = int(out_j[i])
+    return i, j, float(_scores(method, (f[i] - f[j])[None, :], w, delta, beta, cost)[0])
 
 
 def _candidates(kernel: Callable[..., int], n: int, rows: np.ndarray,

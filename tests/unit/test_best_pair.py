@@ -56,8 +56,15 @@ def _params(delta, beta, m):  # noqa: ANN001, ANN202
     return d, b
 
 
+@pytest.mark.parametrize("rescore", ["numpy", "float64 rows"])
 @pytest.mark.parametrize(("method", "delta", "beta"), CASES)
-def test_agrees_with_brute_force(pool, method, delta, beta) -> None:  # noqa: ANN001
+def test_agrees_with_brute_force(pool, method, delta, beta, rescore, monkeypatch) -> None:  # noqa: ANN001
+    """Both ways of settling the float32 near-ties: the numpy objective on the listed
+    candidates, and (many near-ties) the float64 kernel on their rows."""
+    from easyq_tui import acquisition
+
+    if rescore != "numpy":
+        monkeypatch.setattr(acquisition, "RESCORE_PAIRS", 0)
     f, w = pool
     d, b = _params(delta, beta, len(w))
     i, j, v = best_pair(f, w, d, method=method, beta=b)
