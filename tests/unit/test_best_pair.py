@@ -236,9 +236,14 @@ def test_progress_callback() -> None:
     f = rng.normal(size=(700, 4))
     w = uniform_ball(50, 4, rng)
     total = 700 * 699 // 2
+    calls: list = []
+
+    def record(done: int, total: int) -> None:
+        calls.append((done, total, threading.get_ident()))
+
     for delta in (0.0, 1.0):
-        calls = []
-        result = best_pair(f, w, delta, progress=lambda d, t: calls.append((d, t, threading.get_ident())))
+        calls.clear()
+        result = best_pair(f, w, delta, progress=record)
         assert result == best_pair(f, w, delta)
         assert len(calls) > 2
         assert calls[-1][:2] == (total, total)
@@ -254,9 +259,9 @@ def test_progress_callback() -> None:
 
     with pytest.raises(Stop):
         best_pair(f, w, progress=stop)
-    assert best_pair(f, w, method="random", rng=np.random.default_rng(0),
-                     progress=lambda d, t: calls.append((d, t))) is not None
-    assert calls[-1] == (total, total)
+    calls.clear()
+    assert best_pair(f, w, method="random", rng=np.random.default_rng(0), progress=record)
+    assert calls[-1][:2] == (total, total)
 
 
 def test_one_thread_gives_the_same_pair() -> None:
