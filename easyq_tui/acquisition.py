@@ -10,9 +10,12 @@ Scores, over pair differences psi (Q, d) = Phi(A) - Phi(B) and posterior samples
 delta is a scalar or an (M,) array (one threshold per sample, for a learned delta); delta = 0
 (everywhere) means strict questions (two answers). beta likewise (scalar or (M,)).
 
-`best_pair` scores all N (N - 1) / 2 unordered pairs with a compiled kernel
-(`easyq_tui._kernels.best_pairs`) that never holds more than the (N, M) exponentiated rewards;
-`best_pair_reference` is the plain numpy version it is tested against.
+`best_pair` scores all N (N - 1) / 2 unordered pairs with compiled float32 kernels
+(`easyq_tui._kernels.strict_rows`, `weak_rows`) that never hold more than the (M, N)
+exponentiated rewards, on blocks of rows over threads (optional progress callback), and
+rescores every pair within float32's error of the best in float64, so the answer is the float64
+best pair; `best_pair_reference` is the plain numpy version it is tested against. `warm_up`
+compiles the first question's kernels ahead of time (call it in a background thread).
 """
 
 from __future__ import annotations
