@@ -311,7 +311,8 @@ def _blocks(n: int, rows: np.ndarray | None = None) -> list[tuple[np.ndarray, in
             for s0, part in zip(starts, np.split(rows, edges), strict=True) if len(part)]
 
 
-_EXECUTOR: list[Any] = []
+_EXECUTOR: list[Any] = []  # the helper threads, made on first use, shared by all calls
+_EXECUTOR_LOCK = threading.Lock()
 
 
 def search_threads() -> int:
@@ -357,13 +358,13 @@ def _run_blocks(fn: Callable[[np.ndarray], Any], blocks: list[tuple[np.ndarray, 
                 state["done"] += blocks[b][1]
         return ran
 
-    with lock:
+    with _EXECUTOR_LOCK:
         if not _EXECUTOR or _EXECUTOR[0]._max_workers < nthreads - 1:
             if _EXECUTOR:
                 _EXECUTOR.pop().shutdown(wait=False)
             _EXECUTOR.append(ThreadPoolExecutor(max_workers=nthreads - 1,
                                                 thread_name_prefix="easyq-best-pair"))
-    helpers = [_EXECUTOR[0].submit(work) for _ in range(nthreads - 1)]
+        helpers = [_EXECUTOR[0].submit(work) for _ in range(nthreads - 1)]
     try:
         while True:
             b = next(counter)
