@@ -135,6 +135,7 @@ def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  
 # the arrays' type, so float32 loops stay float32.
 
 LN2 = math.log(2.0)
+TILE = 1024  # pairs per inner sweep (3 running sums of 4 KB each)
 
 # -log(m) for m in [1/2, 1] as a polynomial in t = m - 3/4: a degree-6 Chebyshev fit, max error
 # 1.5e-6 (in float32 arithmetic, measured on 2e5 points). It gives log(1 + e^-|z|) = -log(sigma(|z|))
@@ -286,80 +287,82 @@ def _strict_row(ar, i, c, chunk, volume, acc, vals):  # noqa: ANN001, ANN202
     a_all = ar[0]
     r_all = ar[1]
     m, n = a_all.shape
-    j0 = i + 1
-    ln = n - j0
     zero = c[0]
     one = c[1]
-    ps = acc[0, :ln]
-    hs = acc[1, :ln]
-    pr = acc[2, :ln]
-    for jj in range(ln):
-        ps[jj] = zero
-        hs[jj] = zero
-    for k0 in range(0, m, chunk):
-        k1 = min(k0 + chunk, m)
+    # Tiles of TILE pairs: the three running sums stay in L1 and the tile's columns in L2.
+    for j0 in range(i + 1, n, TILE):
+        ln = min(TILE, n - j0)
+        out = vals[j0 - i - 1:]
+        ps = acc[0, :ln]
+        hs = acc[1, :ln]
+        pr = acc[2, :ln]
         for jj in range(ln):
-            pr[jj] = one
-        k = k0
-        # Four samples per sweep: a quarter of the scratch loads and stores.
-        while k < k1:
-            a0 = a_all[k, i]
-            r0 = r_all[k, i]
-            a1 = a_all[k + 1, i]
-            r1 = r_all[k + 1, i]
-            a2 = a_all[k + 2, i]
-            r2 = r_all[k + 2, i]
-            a3 = a_all[k + 3, i]
-            r3 = r_all[k + 3, i]
-            b0 = a_all[k, j0:]
-            s0 = r_all[k, j0:]
-            b1 = a_all[k + 1, j0:]
-            s1 = r_all[k + 1, j0:]
-            b2 = a_all[k + 2, j0:]
-            s2 = r_all[k + 2, j0:]
-            b3 = a_all[k + 3, j0:]
-            s3 = r_all[k + 3, j0:]
+            ps[jj] = zero
+            hs[jj] = zero
+        for k0 in range(0, m, chunk):
+            k1 = min(k0 + chunk, m)
             for jj in range(ln):
-                b = b0[jj]
-                inv = one / (a0 + b)
-                q = max(a0, b) * inv
-                p = a0 * inv
-                h = (one - q) * abs(r0 - s0[jj])
-                pq = q
-                b = b1[jj]
-                inv = one / (a1 + b)
-                q = max(a1, b) * inv
-                p += a1 * inv
-                h += (one - q) * abs(r1 - s1[jj])
-                pq *= q
-                b = b2[jj]
-                inv = one / (a2 + b)
-                q = max(a2, b) * inv
-                p += a2 * inv
-                h += (one - q) * abs(r2 - s2[jj])
-                pq *= q
-                b = b3[jj]
-                inv = one / (a3 + b)
-                q = max(a3, b) * inv
-                p += a3 * inv
-                h += (one - q) * abs(r3 - s3[jj])
-                pq *= q
-                ps[jj] += p
-                hs[jj] += h
-                pr[jj] *= pq
-            k += 4
-        for jj in range(ln):
-            hs[jj] -= _log(pr[jj])
-    inv_m = c[4]
-    if volume:
-        for jj in range(ln):
-            pbar = (ps[jj] - c[5]) * inv_m
-            vals[jj] = 2.0 * pbar * (one - pbar)
-    else:
-        for jj in range(ln):
-            pbar = (ps[jj] - c[5]) * inv_m
-            robot = -(_xlogx(pbar, c) + _xlogx(one - pbar, c))
-            vals[jj] = max((robot - (hs[jj] - c[6]) * inv_m) * c[2], zero)
+                pr[jj] = one
+            k = k0
+            # Four samples per sweep: a quarter of the scratch loads and stores.
+            while k < k1:
+                a0 = a_all[k, i]
+                r0 = r_all[k, i]
+                a1 = a_all[k + 1, i]
+                r1 = r_all[k + 1, i]
+                a2 = a_all[k + 2, i]
+                r2 = r_all[k + 2, i]
+                a3 = a_all[k + 3, i]
+                r3 = r_all[k + 3, i]
+                b0 = a_all[k, j0:]
+                s0 = r_all[k, j0:]
+                b1 = a_all[k + 1, j0:]
+                s1 = r_all[k + 1, j0:]
+                b2 = a_all[k + 2, j0:]
+                s2 = r_all[k + 2, j0:]
+                b3 = a_all[k + 3, j0:]
+                s3 = r_all[k + 3, j0:]
+                for jj in range(ln):
+                    b = b0[jj]
+                    inv = one / (a0 + b)
+                    q = max(a0, b) * inv
+                    p = a0 * inv
+                    h = (one - q) * abs(r0 - s0[jj])
+                    pq = q
+                    b = b1[jj]
+                    inv = one / (a1 + b)
+                    q = max(a1, b) * inv
+                    p += a1 * inv
+                    h += (one - q) * abs(r1 - s1[jj])
+                    pq *= q
+                    b = b2[jj]
+                    inv = one / (a2 + b)
+                    q = max(a2, b) * inv
+                    p += a2 * inv
+                    h += (one - q) * abs(r2 - s2[jj])
+                    pq *= q
+                    b = b3[jj]
+                    inv = one / (a3 + b)
+                    q = max(a3, b) * inv
+                    p += a3 * inv
+                    h += (one - q) * abs(r3 - s3[jj])
+                    pq *= q
+                    ps[jj] += p
+                    hs[jj] += h
+                    pr[jj] *= pq
+                k += 4
+            for jj in range(ln):
+                hs[jj] -= _log(pr[jj])
+        inv_m = c[4]
+        if volume:
+            for jj in range(ln):
+                pbar = (ps[jj] - c[5]) * inv_m
+                out[jj] = 2.0 * pbar * (one - pbar)
+        else:
+            for jj in range(ln):
+                pbar = (ps[jj] - c[5]) * inv_m
+                robot = -(_xlogx(pbar, c) + _xlogx(one - pbar, c))
+                out[jj] = max((robot - (hs[jj] - c[6]) * inv_m) * c[2], zero)
 
 
 # Not inlined: a separate function keeps its own fastmath flags (the callers' comparisons with
@@ -383,53 +386,55 @@ def _weak_row(ar, cst, i, c, volume, acc, vals):  # noqa: ANN001, ANN202
     r_all = ar[1]
     n = a_all.shape[1]
     m = cst.shape[1]
-    j0 = i + 1
-    ln = n - j0
     zero = c[0]
     one = c[1]
-    pa = acc[0, :ln]
-    pb = acc[1, :ln]
-    hs = acc[2, :ln]
-    for jj in range(ln):
-        pa[jj] = zero
-        pb[jj] = zero
-        hs[jj] = zero
-    for k in range(m):
-        a = a_all[k, i]
-        ri = r_all[k, i]
-        dd = cst[0, k]
-        dl = cst[1, k]
-        e1 = cst[2, k]
-        le = cst[3, k]
-        da = dd * a
-        bk = a_all[k, j0:]
-        rk = r_all[k, j0:]
-        if volume:
-            for jj in range(ln):
-                b = bk[jj]
-                pa[jj] += a / (a + dd * b)
-                pb[jj] += b / (b + da)
-        else:
-            for jj in range(ln):
-                b = bk[jj]
-                p_a = a / (a + dd * b)
-                p_b = b / (b + da)
-                x = ri - rk[jj]
-                u = max(dl - x, zero) + _neglog_half(max(p_a, one - p_a), c)
-                v = max(dl + x, zero) + _neglog_half(max(p_b, one - p_b), c)
-                hs[jj] += (one - p_b) * u + (one - p_a) * v - e1 * le * p_a * p_b
-                pa[jj] += p_a
-                pb[jj] += p_b
-    inv_m = c[4]
-    for jj in range(ln):
-        pa_bar = pa[jj] * inv_m
-        pb_bar = pb[jj] * inv_m
-        pe_bar = max(one - pa_bar - pb_bar, zero)
-        if volume:
-            vals[jj] = 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
-        else:
-            robot = -(_xlogx(pa_bar, c) + _xlogx(pb_bar, c) + _xlogx(pe_bar, c))
-            vals[jj] = max((robot - hs[jj] * inv_m) * c[2], zero)
+    # Tiles of TILE pairs: the three running sums stay in L1 and the tile's columns in L2.
+    for j0 in range(i + 1, n, TILE):
+        ln = min(TILE, n - j0)
+        out = vals[j0 - i - 1:]
+        pa = acc[0, :ln]
+        pb = acc[1, :ln]
+        hs = acc[2, :ln]
+        for jj in range(ln):
+            pa[jj] = zero
+            pb[jj] = zero
+            hs[jj] = zero
+        for k in range(m):
+            a = a_all[k, i]
+            ri = r_all[k, i]
+            dd = cst[0, k]
+            dl = cst[1, k]
+            e1 = cst[2, k]
+            le = cst[3, k]
+            da = dd * a
+            bk = a_all[k, j0:]
+            rk = r_all[k, j0:]
+            if volume:
+                for jj in range(ln):
+                    b = bk[jj]
+                    pa[jj] += a / (a + dd * b)
+                    pb[jj] += b / (b + da)
+            else:
+                for jj in range(ln):
+                    b = bk[jj]
+                    p_a = a / (a + dd * b)
+                    p_b = b / (b + da)
+                    x = ri - rk[jj]
+                    u = max(dl - x, zero) + _neglog_half(max(p_a, one - p_a), c)
+                    v = max(dl + x, zero) + _neglog_half(max(p_b, one - p_b), c)
+                    hs[jj] += (one - p_b) * u + (one - p_a) * v - e1 * le * p_a * p_b
+                    pa[jj] += p_a
+                    pb[jj] += p_b
+        inv_m = c[4]
+        for jj in range(ln):
+            pa_bar = pa[jj] * inv_m
+            pb_bar = pb[jj] * inv_m
+            pe_bar = max(one - pa_bar - pb_bar, zero)
+            if volume:
+                out[jj] = 1.0 - pa_bar * pa_bar - pb_bar * pb_bar - pe_bar * pe_bar
+            else:
+                robot = -(_xlogx(pa_bar, c) + _xlogx(pb_bar, c) + _xlogx(pe_bar, c))
+                out[jj] = max((robot - hs[jj] * inv_m) * c[2], zero)
 
 
 @njit(cache=True, error_model="numpy")

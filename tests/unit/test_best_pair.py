@@ -300,3 +300,21 @@ def test_warm_up() -> None:
 
     warm_up()
     warm_up(weak=True)
+
+
+@pytest.mark.parametrize("delta", [0.0, 1.0])
+def test_pools_wider_than_a_tile(delta) -> None:  # noqa: ANN001
+    """N > TILE: the first rows are swept in several tiles of pairs."""
+    from easyq_tui._kernels import TILE
+
+    rng = np.random.default_rng(19)
+    n = TILE + 150
+    f = rng.normal(size=(n, 2))
+    w = uniform_ball(6, 2, rng)
+    fast = best_pair(f, w, delta, exclude=[(0, TILE + 3)])
+    ref = best_pair_reference(f, w, delta, exclude=[(0, TILE + 3)])
+    assert fast[:2] == ref[:2]
+    assert fast[2] == pytest.approx(ref[2], abs=1e-9)
+    row0 = _kernel_values(f[:TILE + 40], w, delta, 1.0, np.float32)[:TILE + 39]
+    exact = information_gain(f[0] - f[1:TILE + 40], w, delta)
+    assert np.abs(row0 - exact).max() < 1e-4
