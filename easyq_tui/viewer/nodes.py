@@ -14,7 +14,7 @@ so playing a trajectory only assigns body-frame `position` / `wxyz` (the rollout
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import mujoco
@@ -276,6 +276,9 @@ class CopyNodes:
         label: the floating "A" / "B" label.
         traces: one trace handle per traced body (spline), in scene.trace_bodies order.
         marker: trace body id -> small tinted sphere riding on that body.
+        texts: (label handle, (3,) position in the copy frame) of every world-placed label
+            (the A / B label and the marks' texts), moved together by place_copy.
+        marks: the marks' line-segment handles (under the root frame).
     """
 
     root: Any
@@ -284,6 +287,16 @@ class CopyNodes:
     label: Any
     traces: list[Any]
     markers: dict[int, Any]
+    texts: list[tuple[Any, np.ndarray]] = field(default_factory=list)
+    marks: list[Any] = field(default_factory=list)
+
+
+def place_copy(copy: CopyNodes, position: np.ndarray) -> None:
+    """Move a copy's root frame and its world-placed labels to `position` (3,)."""
+    position = np.asarray(position, dtype=float)
+    copy.root.position = position
+    for handle, local in copy.texts:
+        handle.position = position + local
 
 
 def build_copy(
@@ -298,6 +311,9 @@ def build_copy(
     trace_bodies: tuple[int, ...],
     marker_radius: dict[int, float],
     trace_thickness: float,
+    colors: dict[int, tuple[int, int, int]] | None = None,
+    trace_colors: dict[int, tuple[int, int, int]] | None = None,
+    marks: tuple[Any, ...] = (),
 ) -> CopyNodes:
     """Build one copy's node tree once; later only poses and trace points change.
 
@@ -308,45 +324,83 @@ def build_copy(
         offset: (3,) world position of the copy's root frame.
         label: the text floating above the copy.
         label_position: (3,) label position in the copy frame.
-        tint: RGB of this copy's trace and markers.
+        tint: RGB of this copy's traces and markers (unless trace_colors says otherwise).
         trace_bodies: body ids whose paths are traced.
         marker_radius: traced body id -> radius of the tinted sphere riding on it, metres.
         trace_thickness: trace width in screen pixels.
+        colors: geom id -> RGB drawn instead of the model's colour in this copy (the
+            option's tint on its moving body, neutral colours for parts that would look
+            like the other option).
+        trace_colors: traced body id -> RGB of its trace and marker (default: tint).
+        marks: scene marks (easyq_tui.scenes.marks.ViewMark) drawn in this copy.
     """
+    colors = colors or {}
+    trace_colors = trace_colors or {}
     root = scene.add_frame(prefix, show_axes=False, position=offset)
     bodies: dict[int, Any] = {}
     for b, bname in zip(visuals.bodies, visuals.body_names, strict=True):
         bodies[b] = scene.add_frame(f"{prefix}/{bname}", show_axes=False)
     names = dict(zip(visuals.bodies, visuals.body_names, strict=True))
     geoms = {
-        v.geom: add_geom(scene, f"{prefix}/{names[v.body]}/{v.name}", v) for v in visuals.geoms
+        v.geom: add_geom(
+            scene,
+            f"{prefix}/{names[v.body]}/{v.name}",
+            replace(v, rgb=colors[v.geom]) if v.geom in colors else v,
+        )
+        for v in visuals.geoms
     }
+    offset = np.asarray(offset, dtype=float)
     # Labels go in world coordinates: viser 1.1 draws a label under an offset frame at the
     # frame-less position (both copies' labels landed on one spot in headless chromium).
+    local = np.asarray(label_position, dtype=float)
     label_handle = scene.add_label(
         f"{prefix}_label",
         label,
-        position=np.asarray(offset, dtype=float) + np.asarray(label_position, dtype=float),
+        position=offset + local,
         font_screen_scale=2.0,
         anchor="bottom-center",
     )
+    texts: list[tuple[Any, np.ndarray]] = [(label_handle, local)]
     traces = []
     markers = {}
     for k, b in enumerate(trace_bodies):
+        color = trace_colors.get(b, tint)
         traces.append(
             scene.add_spline_catmull_rom(
                 f"{prefix}/trace{k}",
                 points=np.zeros((2, 3)),
-                color=tint,
+                color=color,
                 thickness=trace_thickness,
                 thickness_units="screen",
                 visible=False,
             )
         )
         markers[b] = scene.add_icosphere(
-            f"{prefix}/{names[b]}/marker", radius=marker_radius[b], color=tint, subdivisions=2
+            f"{prefix}/{names[b]}/marker", radius=marker_radius[b], color=color, subdivisions=2
         )
-    return CopyNodes(root, bodies, geoms, label_handle, traces, markers)
+    mark_handles = []
+    for k, mark in enumerate(marks):
+        if len(mark.segments):
+            mark_handles.append(
+                scene.add_line_segments(
+                    f"{prefix}/mark{k}",
+                    np.asarray(mark.segments, dtype=np.float32),
+                    mark.color,
+                    thickness=mark.thickness,
+                    thickness_units="screen",
+                )
+            )
+        for j, (text, where) in enumerate(mark.texts):
+            where = np.asarray(where, dtype=float)
+            handle = scene.add_label(
+                f"{prefix}_mark{k}_{j}",
+                text,
+                position=offset + where,
+                font_screen_scale=mark.text_scale,
+                anchor=mark.anchor,
+            )
+            texts.append((handle, where))
+    return CopyNodes(root, bodies, geoms, label_handle, traces, markers, texts, mark_handles)
 
 
 class PoseWriter:

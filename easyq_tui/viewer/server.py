@@ -30,7 +30,14 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from easyq_tui.viewer.nodes import CopyNodes, PoseWriter, build_copy, model_visuals
+from easyq_tui.viewer.nodes import (
+    CopyNodes,
+    ModelVisuals,
+    PoseWriter,
+    build_copy,
+    model_visuals,
+    place_copy,
+)
 from easyq_tui.viewer.playback import Playback
 
 if TYPE_CHECKING:  # the viewer needs only the arrays of these
@@ -40,7 +47,12 @@ if TYPE_CHECKING:  # the viewer needs only the arrays of these
 ANSWERS = ("A", "B", "equal")
 TINT_A = (31, 119, 180)  # blue
 TINT_B = (255, 127, 14)  # orange
-LEGEND = "**A** is on the left (blue trace), **B** on the right (orange trace)."
+LEGEND = "**A** (blue) is on the left, **B** (orange) on the right."
+NEUTRAL_FOR = {TINT_A: (150, 150, 160), TINT_B: (120, 110, 100)}
+"""Greys drawn instead of scene colours that would pass for an option's colour."""
+_CLASH = 70  # max |RGB difference| at which a scene colour passes for an option's colour
+_DARK = 80  # geoms of a tinted body darker than this (a car's cabin) keep their colour
+DEFAULT_FOV_DEG = 50.0
 SPEEDS = (0.25, 0.5, 1.0, 2.0)
 # The time slider is moved from the playback thread; 10 Hz is smooth enough for a slider
 # and keeps GUI messages out of the per-frame budget.
@@ -144,6 +156,131 @@ def _dedupe(points: np.ndarray) -> np.ndarray:
     return points
 
 
+def _luminance(rgb: tuple[int, int, int]) -> float:
+    return 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]
+
+
+def _clashes(rgb: tuple[int, int, int], tint: tuple[int, int, int]) -> bool:
+    return max(abs(int(c) - int(t)) for c, t in zip(rgb, tint, strict=True)) <= _CLASH
+
+
+def option_colors(
+    visuals: ModelVisuals, tinted: tuple[int, ...], tint: tuple[int, int, int]
+) -> dict[int, tuple[int, int, int]]:
+    """The colours one copy draws instead of the model's.
+
+    The moving body of an option (`tinted` bodies) takes the option's tint, except its dark
+    details; any other geom whose colour would pass for A's or B's tint turns grey, so blue
+    and orange always mean "option A" and "option B".
+
+    Args:
+        visuals: the model's drawable geoms.
+        tinted: body ids drawn in the option's colour.
+        tint: the option's RGB.
+
+    Returns:
+        geom id -> RGB, only for the geoms that change.
+    """
+    out: dict[int, tuple[int, int, int]] = {}
+    for v in visuals.geoms:
+        if v.body in tinted and _luminance(v.rgb) >= _DARK and v.kind != "plane":
+            out[v.geom] = tint
+            continue
+        for option, grey in NEUTRAL_FOR.items():
+            if _clashes(v.rgb, option):
+                out[v.geom] = grey
+    return out
+
+
+def question_focus(
+    features_a: np.ndarray, features_b: np.ndarray, weights: np.ndarray | None = None
+) -> int:
+    """The feature a question is mostly about.
+
+    With the robot's mean weights, the feature whose term |w_k (phi_A,k - phi_B,k)| of the
+    reward difference is largest; without, the largest normalised |phi_A,k - phi_B,k|.
+
+    Args:
+        features_a: (d,) normalised features of A.
+        features_b: (d,) normalised features of B.
+        weights: (d,) posterior mean weights, or None.
+
+    Returns:
+        The feature index.
+    """
+    diff = np.asarray(features_a, dtype=float) - np.asarray(features_b, dtype=float)
+    if weights is not None:
+        term = np.abs(np.asarray(weights, dtype=float) * diff)
+        if np.max(term) > 0.0:  # the prior's mean can be exactly 0
+            return int(np.argmax(term))
+    return int(np.argmax(np.abs(diff)))
+
+
+def _number(x: float) -> str:
+    return f"{x:.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.1e}"
+
+
+def feature_panel(
+    scene: Any,
+    features: tuple[np.ndarray, np.ndarray] | None,
+    focus: int | None,
+) -> str:
+    """Markdown: one line per feature with what it measures and its unit, A's and B's values.
+
+    The raw values are shown when the scene can undo the normalisation (`raw_from_normalised`)
+    and names each raw quantity with its unit (`feature_phrase(k)`, or `feature_units`);
+    otherwise the normalised values, said to be so.
+
+    Args:
+        scene: the Scene (feature_names; optional feature_phrase, feature_units,
+            raw_from_normalised).
+        features: (d,) normalised features of A and of B, or None for names only.
+        focus: index of the feature the question is mostly about, or None.
+    """
+    names = tuple(getattr(scene, "feature_names", ()))
+    phrase = getattr(scene, "feature_phrase", None)
+    units = getattr(scene, "feature_units", None)
+    values = None
+    raw = False
+    if features is not None:
+        a, b = (np.asarray(f, dtype=float) for f in features)
+        to_raw = getattr(scene, "raw_from_normalised", None)
+        if callable(to_raw) and (callable(phrase) or units is not None):
+            a, b = np.asarray(to_raw(a), dtype=float), np.asarray(to_raw(b), dtype=float)
+            raw = True
+        values = (a, b)
+    lines = []
+    if focus is not None:
+        lines.append(f"This question is mostly about **{names[focus]}** (▶).")
+        lines.append("")
+    for k, name in enumerate(names):
+        what = ""
+        if callable(phrase):
+            what = str(phrase(k))
+        elif units is not None and units[k]:
+            what = f"in {units[k]}"
+        head = f"▶ **{name}**" if k == focus else f"**{name}**"
+        line = f"{head}: {what}" if what else head
+        if values is not None:
+            a, b = values
+            line += f" · A {_number(a[k])} · B {_number(b[k])}"
+        lines.append(f"- {line}")
+    if values is not None and not raw:
+        lines.append("")
+        lines.append("Values are divided by each feature's spread over random trajectories.")
+    return "\n".join(lines)
+
+
+def chance_text(probs: dict[str, float] | None, weak: bool) -> str:
+    """'Predicted answer: A 62 % · B 30 % · about equal 8 %' (the robot's current guess)."""
+    if not probs:
+        return ""
+    parts = [f"A {100 * probs.get('A', 0.0):.0f} %", f"B {100 * probs.get('B', 0.0):.0f} %"]
+    if weak or "equal" in probs:
+        parts.append(f"about equal {100 * probs.get('equal', 0.0):.0f} %")
+    return "The robot's guess of your answer: " + " · ".join(parts)
+
+
 class Viewer:
     """Options A and B of the current question, side by side in the browser.
 
@@ -168,6 +305,12 @@ class Viewer:
             missing = [n for n, b in zip(scene.trace_bodies, self._trace_ids, strict=True) if b < 0]
             raise ValueError(f"trace bodies not in the model: {missing}")
         self._visuals = model_visuals(self._model, extra_bodies=self._trace_ids)
+        tinted = tuple(getattr(scene, "tint_bodies", ()))
+        self._tint_ids = tuple(
+            mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_BODY, name) for name in tinted
+        )
+        if any(b < 0 for b in self._tint_ids):
+            raise ValueError(f"tint bodies not in the model: {tinted}")
         self._lock = threading.RLock()
         self._server: Any = None
         self._copies: dict[str, CopyNodes] = {}
@@ -178,6 +321,9 @@ class Viewer:
         self._title = ""
         self._status = ""
         self._weak = False
+        self._features: tuple[np.ndarray, np.ndarray] | None = None
+        self._focus: int | None = None
+        self._probs: dict[str, float] | None = None
         self._handler: Callable[[str], None] | None = None
         self._answered = False
         self._last_slider = 0.0
@@ -242,7 +388,18 @@ class Viewer:
         return self._playback
 
     # -- the facade ------------------------------------------------------------------------
-    def show_pair(self, a: Rollout, b: Rollout, *, title: str, weak: bool) -> None:
+    def show_pair(
+        self,
+        a: Rollout,
+        b: Rollout,
+        *,
+        title: str,
+        weak: bool,
+        features: tuple[np.ndarray, np.ndarray] | None = None,
+        weights: np.ndarray | None = None,
+        probs: dict[str, float] | None = None,
+        focus: int | None = None,
+    ) -> None:
         """Show a question: A on the left, B on the right, both played from t = 0.
 
         Returns once the nodes hold the new poses and traces (clients get them on the next
@@ -253,14 +410,32 @@ class Viewer:
             b: option B's poses.
             title: shown above the buttons, e.g. "Question 3".
             weak: whether "About equal" is offered.
+            features: (d,) normalised features of A and of B: the panel shows each one's
+                values and highlights the one the question is mostly about.
+            weights: (d,) the robot's mean weights, to pick that feature by its share of
+                the reward difference (question_focus); None: by the largest difference.
+            probs: predicted chance of each answer ("A", "B", "equal"), shown in the panel.
+            focus: the feature to highlight, overriding the choice from features/weights.
         """
         t0 = time.perf_counter()
         tracks = {"a": self._track(a), "b": self._track(b)}
+        if features is not None:
+            features = tuple(np.asarray(f, dtype=float).reshape(-1) for f in features)
+            d = len(getattr(self.scene, "feature_names", ()))
+            if len(features) != 2 or any(f.shape != (d,) for f in features):
+                raise ValueError(f"features must be two ({d},) arrays (A, B)")
+            if focus is None:
+                focus = question_focus(features[0], features[1], weights)
+        if focus is not None and not 0 <= int(focus) < len(getattr(self.scene, "feature_names", ())):
+            raise ValueError(f"focus {focus} is not a feature index")
         with self._lock:
             self._tracks = tracks
             self._mode = "pair"
             self._title = title
             self._weak = bool(weak)
+            self._features = features
+            self._focus = None if focus is None else int(focus)
+            self._probs = None if probs is None else {k: float(v) for k, v in probs.items()}
             self._answered = False
             self._apply_mode()
             self.last_switch_seconds = time.perf_counter() - t0
@@ -346,18 +521,47 @@ class Viewer:
         every = np.array(data.geom_xpos)[geoms] + np.array(model.geom_rbound)[geoms][:, None]
         top = max(float(hi[2]), float(every[:, 2].max()))
         label = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top + 0.15 * size])
+        fixed = getattr(self.scene, "label_position", None)
+        if fixed is not None:  # the scene knows a spot that stays clear of the motion
+            label = np.asarray(fixed, dtype=float)
         radii = {}
         for b in self._trace_ids:
             own = [model.geom_rbound[g] for g in geoms if model.geom_bodyid[g] == b]
             radii[b] = 0.25 * float(max(own)) if own else 0.02 * size
         return label, radii
 
+    @property
+    def camera_fov(self) -> float:
+        """The scene's vertical field of view, radians (`camera_fov` in degrees, else 50)."""
+        return float(np.deg2rad(getattr(self.scene, "camera_fov", None) or DEFAULT_FOV_DEG))
+
+    def _trace_colors(self, tint: tuple[int, int, int]) -> dict[int, tuple[int, int, int]]:
+        """Trace colour per traced body: the option's tint for its own moving body; a body
+        that is not the option's (Driver's other car) gets a shade darker than its own colour."""
+        if not self._tint_ids:
+            return {}
+        out: dict[int, tuple[int, int, int]] = {}
+        for b in self._trace_ids:
+            if b in self._tint_ids:
+                out[b] = tint
+                continue
+            own = [v.rgb for v in self._visuals.geoms if v.body == b]
+            bright = max(own, key=_luminance) if own else (90, 90, 90)
+            shade = (int(0.8 * bright[0]), int(0.8 * bright[1]), int(0.8 * bright[2]))
+            out[b] = (90, 90, 90) if any(_clashes(shade, t) for t in NEUTRAL_FOR) else shade
+        return out
+
     def _build_scene(self, server: Any) -> None:
         server.scene.set_up_direction("+z")
+        # The initial camera reaches every client from its first message on (it is part of
+        # the persistent state), so a new tab never draws a frame from viser's default pose.
         server.initial_camera.position = tuple(map(float, self.scene.camera_position))
         server.initial_camera.look_at = tuple(map(float, self.scene.camera_look_at))
+        server.initial_camera.fov = self.camera_fov
         offset = np.asarray(self.scene.side_offset, dtype=float)
         top, radii = self._label_and_markers()
+        marks_of = getattr(self.scene, "view_marks", None)
+        marks = tuple(marks_of()) if callable(marks_of) else ()
         for key, sign, text, tint in (("a", -0.5, "A", TINT_A), ("b", 0.5, "B", TINT_B)):
             self._copies[key] = build_copy(
                 server.scene,
@@ -370,6 +574,9 @@ class Viewer:
                 trace_bodies=self._trace_ids,
                 marker_radius=radii,
                 trace_thickness=4.0,
+                colors=option_colors(self._visuals, self._tint_ids, tint),
+                trace_colors=self._trace_colors(tint),
+                marks=marks,
             )
         # Plain lights instead of viser's HDRI environment map and shadows: on software
         # WebGL (no GPU, e.g. headless chromium) the map's prefiltering stalls the first
@@ -389,7 +596,8 @@ class Viewer:
         g = self._gui
         with gui.add_folder("Question"):
             g["title"] = gui.add_markdown("**Waiting for the first question...**")
-            g["legend"] = gui.add_markdown(LEGEND)
+            g["legend"] = gui.add_markdown(getattr(self.scene, "view_legend", None) or LEGEND)
+            g["chance"] = gui.add_markdown("", visible=False)
             g["status"] = gui.add_markdown(self._status)
             g["A"] = gui.add_button("Prefer A", color="blue", visible=False)
             g["B"] = gui.add_button("Prefer B", color="orange", visible=False)
@@ -411,6 +619,12 @@ class Viewer:
             lambda e: e.client is not None and self._playback.set_speed(float(e.target.value[:-1]))
         )
         g["replay"].on_click(lambda _e: self.replay())
+        with gui.add_folder("What the features measure"):
+            note = getattr(self.scene, "view_note", None)
+            if note:
+                g["note"] = gui.add_markdown(note)
+            g["features"] = gui.add_markdown(feature_panel(self.scene, None, None))
+            g["features"].visible = bool(getattr(self.scene, "feature_names", ()))
 
     def _on_client_connect(self, client: Any) -> None:
         # initial_camera covers new tabs; setting it per client also fixes a tab that
@@ -418,6 +632,7 @@ class Viewer:
         client.camera.up_direction = (0.0, 0.0, 1.0)
         client.camera.position = tuple(map(float, self.scene.camera_position))
         client.camera.look_at = tuple(map(float, self.scene.camera_look_at))
+        client.camera.fov = self.camera_fov
 
     # -- state -> nodes --------------------------------------------------------------------
     def _track(self, r: Rollout) -> _Track:
@@ -451,14 +666,17 @@ class Viewer:
             for key, copy in self._copies.items():
                 track = shown.get(key)
                 copy.root.visible = track is not None
+                # The labels are world nodes, not under root: hide them with their copy,
+                # and hide A's "A" when it is shown alone (there is nothing to tell apart).
+                for handle, _ in copy.texts:
+                    handle.visible = track is not None
+                copy.label.visible = track is not None and self._mode != "single"
                 if track is None:
                     continue
                 if self._mode == "single":
-                    copy.root.position = np.zeros(3)
-                    copy.label.visible = False
+                    place_copy(copy, np.zeros(3))
                 else:
-                    copy.root.position = (-0.5 if key == "a" else 0.5) * offset
-                    copy.label.visible = True
+                    place_copy(copy, (-0.5 if key == "a" else 0.5) * offset)
                 for b in (*track.still, *track.moving):
                     copy.bodies[b].position = track.xpos[0, b]
                     copy.bodies[b].wxyz = track.xquat[0, b]
@@ -479,6 +697,14 @@ class Viewer:
                 else:
                     self._gui["title"].content = f"**{self._title}**"
                 self._gui["legend"].visible = self._mode == "pair"
+                pair = self._mode == "pair"
+                self._gui["chance"].content = chance_text(self._probs, self._weak) if pair else ""
+                self._gui["chance"].visible = pair and bool(self._probs)
+                self._gui["features"].content = feature_panel(
+                    self.scene,
+                    self._features if pair else None,
+                    self._focus if pair else None,
+                )
                 duration = max((t.duration for t in self._tracks.values()), default=0.0)
                 self._gui["time"].value = 0.0
                 self._gui["time"].max = max(round(duration, 2), 0.01)
