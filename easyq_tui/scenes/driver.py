@@ -12,6 +12,7 @@ from typing import ClassVar
 import numpy as np
 
 from easyq_tui.scenes.base import Scene, Trajectory
+from easyq_tui.scenes.marks import ViewMark
 
 DT = 0.1
 FRICTION = 1.0
@@ -80,11 +81,20 @@ class Driver(Scene):
     )
     lower: ClassVar[np.ndarray] = -np.ones(2 * INTERVALS)
     upper: ClassVar[np.ndarray] = np.ones(2 * INTERVALS)
-    trace_bodies: ClassVar[tuple[str, ...]] = ("ego",)
-    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -1.6, 1.5)
-    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.9, 0.0)
-    side_offset: ClassVar[tuple[float, float, float]] = (0.8, 0.0, 0.0)
+    trace_bodies: ClassVar[tuple[str, ...]] = ("ego", "other")
+    # From high above and a little behind the start: the whole 5 s of both cars (the ego car
+    # can reverse 2 m or drive 3.5 m) and the lane centres are in frame from the first frame.
+    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -2.9, 6.6)
+    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.75, 0.0)
+    side_offset: ClassVar[tuple[float, float, float]] = (1.0, 0.0, 0.0)
     version: ClassVar[str] = "driver-1"
+    camera_fov: ClassVar[float] = 45.0
+    tint_bodies: ClassVar[tuple[str, ...]] = ("ego",)
+    label_position: ClassVar[tuple[float, float, float]] = (0.0, 3.9, 0.05)
+    view_legend: ClassVar[str] = (
+        "**A** (blue car) is on the left road, **B** (orange car) on the right; the yellow car "
+        "is the other car, the same in both. Dotted lines: lane centres."
+    )
 
     def raw_features(self, controls: np.ndarray) -> np.ndarray:
         """(n, 10) controls -> (n, 4) [lane, (v - 1)^2, heading, collision], means over 50 steps."""
@@ -103,3 +113,10 @@ class Driver(Scene):
         # qpos: ego (x, y, theta), other (x, y, theta); the hinge angle is the heading.
         qpos = np.concatenate([ego[:, :3], other[:, :3]], axis=1)
         return Trajectory(times=np.arange(HORIZON + 1) * DT, qpos=qpos)
+
+
+    def view_marks(self) -> tuple[ViewMark, ...]:
+        """Dotted lines along the three lane centres (what "in a lane centre" measures)."""
+        starts = np.arange(-1.5, 6.0, 0.2)
+        segments = [[[x, y, 0.002], [x, y + 0.08, 0.002]] for x in LANE_CENTRES for y in starts]
+        return (ViewMark(np.array(segments), (235, 235, 225), thickness=2.0),)

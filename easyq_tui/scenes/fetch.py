@@ -76,6 +76,18 @@ class Fetch(Scene):
     camera_position: ClassVar[tuple[float, float, float]] = (3.6, 0.75, 2.2)
     camera_look_at: ClassVar[tuple[float, float, float]] = (1.1, 0.75, 0.5)
     side_offset: ClassVar[tuple[float, float, float]] = (0.0, 2.0, 0.0)
+    # The gripper and its fingers are the option's moving body; the robot's blue trim would
+    # pass for option A's colour, and the obstacle gets a colour of its own.
+    tint_bodies: ClassVar[tuple[str, ...]] = (
+        "robot0:gripper_link",
+        "robot0:r_gripper_finger_link",
+        "robot0:l_gripper_finger_link",
+    )
+    view_colors: ClassVar[dict[str, tuple[int, int, int]]] = {"obstacle": (148, 103, 189)}
+    view_legend: ClassVar[str] = (
+        "**A** (blue gripper) is on the left, **B** (orange gripper) on the right; the purple "
+        "box is the obstacle, the red square the goal on the table."
+    )
     version: ClassVar[str] = "fetch-1"
     cheap: ClassVar[bool] = False
 

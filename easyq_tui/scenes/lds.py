@@ -15,6 +15,8 @@ from typing import ClassVar
 import numpy as np
 
 from easyq_tui.scenes.base import Scene, Trajectory
+from easyq_tui.scenes.marks import TARGET as GREEN
+from easyq_tui.scenes.marks import ViewMark
 
 HORIZON = 25
 INTERVALS = 5
@@ -65,10 +67,23 @@ class LDS(Scene):
     lower: ClassVar[np.ndarray] = np.tile(-INPUT_BOUND, INTERVALS)
     upper: ClassVar[np.ndarray] = np.tile(INPUT_BOUND, INTERVALS)
     trace_bodies: ClassVar[tuple[str, ...]] = ("bead1", "bead2", "bead3")
-    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -13.0, 5.0)
-    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 4.6)
-    side_offset: ClassVar[tuple[float, float, float]] = (3.0, 0.0, 0.0)
+    camera_position: ClassVar[tuple[float, float, float]] = (0.0, -12.6, 4.8)
+    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 4.75)
+    side_offset: ClassVar[tuple[float, float, float]] = (2.6, 0.0, 0.0)
     version: ClassVar[str] = "lds-1"
+    camera_fov: ClassVar[float] = 45.0
+    tint_bodies: ClassVar[tuple[str, ...]] = ("bead1", "bead2", "bead3")
+    label_position: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 9.25)
+    view_legend: ClassVar[str] = (
+        "**A** (blue beads) is on the left, **B** (orange beads) on the right; rails 1, 2, 3 "
+        "from left to right in each."
+    )
+    view_note: ClassVar[str] = (
+        "Every bead starts at rest at 0 (the dark mark) and is pushed up or down its rail for "
+        "25 steps. A bead's **speed** is how fast it moves, on average over the steps "
+        "(position units per step); its **distance** is how far it is from the green bar at "
+        "position 1, on average (position units; 1 unit = 0.15 m of rail)."
+    )
 
     def raw_features(self, controls: np.ndarray) -> np.ndarray:
         """(n, 15) controls -> (n, 6) [speed1, distance1, speed2, distance2, speed3, distance3]."""
@@ -81,3 +96,24 @@ class LDS(Scene):
         p, _ = simulate(u[None])
         qpos = DISPLAY_SCALE * np.concatenate([np.zeros((1, 3)), p[0]])  # bead slides, from rest
         return Trajectory(times=np.arange(HORIZON + 1) / STEPS_PER_SECOND, qpos=qpos)
+
+    def view_marks(self) -> tuple[ViewMark, ...]:
+        """A green bar at position 1 across the three rails, the rail numbers under them."""
+        base = 4.6  # the rails' origin (scenes/lds.xml)
+        z1 = base + DISPLAY_SCALE * TARGET
+        target = ViewMark(
+            np.array([[[-0.85, 0.0, z1], [0.85, 0.0, z1]]]),
+            GREEN,
+            texts=(("1", (0.98, 0.0, z1)),),
+            thickness=5.0,
+            anchor="center-left",
+        )
+        zero = ViewMark(
+            np.zeros((0, 2, 3)), texts=(("0", (-0.98, 0.0, base)),), anchor="center-right"
+        )
+        numbers = ViewMark(
+            np.zeros((0, 2, 3)),
+            texts=tuple((str(k + 1), (x, 0.0, -0.05)) for k, x in enumerate((-0.6, 0.0, 0.6))),
+            anchor="top-center",
+        )
+        return (target, zero, numbers)

@@ -14,6 +14,7 @@ from typing import ClassVar
 import numpy as np
 
 from easyq_tui.scenes.base import Scene, Trajectory
+from easyq_tui.scenes.marks import ViewMark, ruler
 
 DT = 0.002
 STEPS = 1000
@@ -40,13 +41,37 @@ class Tosser(Scene):
     lower: ClassVar[np.ndarray] = np.array([-0.2, -0.785, -0.1, -0.1, -1.5, -1, -1, -1, -1.0])
     upper: ClassVar[np.ndarray] = np.array([0.2, 0.785, 0.1, -0.07, 1.5, 1, 1, 1, 1.0])
     trace_bodies: ClassVar[tuple[str, ...]] = ("object",)
-    # Tossing goes along -y; the camera looks from +y, where +x is on the screen's left, so
-    # copy B sits at -x to appear on the right.
-    camera_position: ClassVar[tuple[float, float, float]] = (0.0, 2.6, 2.4)
-    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, -0.8, 0.3)
-    side_offset: ClassVar[tuple[float, float, float]] = (-3.0, 0.0, 0.0)
+    # Seen from the side (the camera on -x, perpendicular to the toss along -y, which runs to
+    # the screen's right), A above B: the posts and the floor rulers line up, so how far and
+    # how high the two tosses go can be compared directly.
+    camera_position: ClassVar[tuple[float, float, float]] = (-4.0, -0.75, 1.35)
+    camera_look_at: ClassVar[tuple[float, float, float]] = (0.0, -0.75, 0.5)
+    side_offset: ClassVar[tuple[float, float, float]] = (0.0, 0.0, -1.45)
     version: ClassVar[str] = "tosser-1"
     cheap: ClassVar[bool] = False
+    camera_fov: ClassVar[float] = 40.0
+    tint_bodies: ClassVar[tuple[str, ...]] = ("object",)
+    # The 3 m x 6 m floor grid would cover the other copy; a floor line with distance marks
+    # (view_marks) stands for it.
+    view_hidden_geoms: ClassVar[tuple[str, ...]] = ("floor",)
+    label_position: ClassVar[tuple[float, float, float]] = (0.0, 0.35, 0.45)
+    view_legend: ClassVar[str] = (
+        "**A** (blue) is on top, **B** (orange) below. Each hand tosses the capsule to the "
+        "right, toward the red basket (1 m from the post) and the green one (1.5 m)."
+    )
+
+    def view_marks(self) -> tuple[ViewMark, ...]:
+        """The floor with distance marks every 0.25 m from the post, in the toss direction."""
+        floor = ruler(
+            start=(0.0, 0.0, 0.0),
+            direction=(0.0, -1.0, 0.0),
+            across=(0.0, 0.0, -1.0),
+            length=1.75,
+            step=0.25,
+            tick=0.08,
+            label_offset=0.06,
+        )
+        return (floor,)
 
     def __init__(self) -> None:
         self._local = threading.local()

@@ -136,7 +136,11 @@ def _mesh(model: mujoco.MjModel, mesh_id: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def model_visuals(
-    model: mujoco.MjModel, *, extra_bodies: tuple[int, ...] = (), groups=VISIBLE_GROUPS
+    model: mujoco.MjModel,
+    *,
+    extra_bodies: tuple[int, ...] = (),
+    groups=VISIBLE_GROUPS,
+    hidden: tuple[str, ...] = (),
 ) -> ModelVisuals:
     """Describe every drawable geom of a model once (mesh data shared by all copies).
 
@@ -144,6 +148,7 @@ def model_visuals(
         model: the compiled scene.
         extra_bodies: body ids that get a frame even without geometry (traced bodies).
         groups: geom groups to draw.
+        hidden: names of geoms not to draw (a scene's view replaces them, e.g. a floor).
 
     Returns:
         The model's visuals; unsupported types (hfield, sdf), invisible geoms (alpha 0)
@@ -158,6 +163,9 @@ def model_visuals(
         kind = SUPPORTED_TYPES.get(gtype)
         if kind is None:
             skipped.append((g, f"geom type {gtype} is not drawn"))
+            continue
+        if hidden and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) in hidden:
+            skipped.append((g, "hidden by the scene's view"))
             continue
         if int(model.geom_group[g]) not in groups:
             skipped.append((g, f"group {int(model.geom_group[g])} (collision only)"))

@@ -165,7 +165,10 @@ def _clashes(rgb: tuple[int, int, int], tint: tuple[int, int, int]) -> bool:
 
 
 def option_colors(
-    visuals: ModelVisuals, tinted: tuple[int, ...], tint: tuple[int, int, int]
+    visuals: ModelVisuals,
+    tinted: tuple[int, ...],
+    tint: tuple[int, int, int],
+    fixed: dict[int, tuple[int, int, int]] | None = None,
 ) -> dict[int, tuple[int, int, int]]:
     """The colours one copy draws instead of the model's.
 
@@ -177,6 +180,7 @@ def option_colors(
         visuals: the model's drawable geoms.
         tinted: body ids drawn in the option's colour.
         tint: the option's RGB.
+        fixed: geom id -> RGB the scene picked for its view (wins over the grey).
 
     Returns:
         geom id -> RGB, only for the geoms that change.
@@ -185,6 +189,9 @@ def option_colors(
     for v in visuals.geoms:
         if v.body in tinted and _luminance(v.rgb) >= _DARK and v.kind != "plane":
             out[v.geom] = tint
+            continue
+        if fixed and v.geom in fixed:
+            out[v.geom] = fixed[v.geom]
             continue
         for option, grey in NEUTRAL_FOR.items():
             if _clashes(v.rgb, option):
@@ -304,7 +311,11 @@ class Viewer:
         if any(b < 0 for b in self._trace_ids):
             missing = [n for n, b in zip(scene.trace_bodies, self._trace_ids, strict=True) if b < 0]
             raise ValueError(f"trace bodies not in the model: {missing}")
-        self._visuals = model_visuals(self._model, extra_bodies=self._trace_ids)
+        self._visuals = model_visuals(
+            self._model,
+            extra_bodies=self._trace_ids,
+            hidden=tuple(getattr(scene, "view_hidden_geoms", ())),
+        )
         tinted = tuple(getattr(scene, "tint_bodies", ()))
         self._tint_ids = tuple(
             mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_BODY, name) for name in tinted
@@ -426,7 +437,9 @@ class Viewer:
                 raise ValueError(f"features must be two ({d},) arrays (A, B)")
             if focus is None:
                 focus = question_focus(features[0], features[1], weights)
-        if focus is not None and not 0 <= int(focus) < len(getattr(self.scene, "feature_names", ())):
+        if focus is not None and not 0 <= int(focus) < len(
+            getattr(self.scene, "feature_names", ())
+        ):
             raise ValueError(f"focus {focus} is not a feature index")
         with self._lock:
             self._tracks = tracks
@@ -560,6 +573,12 @@ class Viewer:
         server.initial_camera.fov = self.camera_fov
         offset = np.asarray(self.scene.side_offset, dtype=float)
         top, radii = self._label_and_markers()
+        fixed = {}
+        for name, rgb in dict(getattr(self.scene, "view_colors", {}) or {}).items():
+            g = mujoco.mj_name2id(self._model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            if g < 0:
+                raise ValueError(f"view colour for a geom not in the model: {name!r}")
+            fixed[g] = tuple(int(c) for c in rgb)
         marks_of = getattr(self.scene, "view_marks", None)
         marks = tuple(marks_of()) if callable(marks_of) else ()
         for key, sign, text, tint in (("a", -0.5, "A", TINT_A), ("b", 0.5, "B", TINT_B)):
@@ -574,7 +593,7 @@ class Viewer:
                 trace_bodies=self._trace_ids,
                 marker_radius=radii,
                 trace_thickness=4.0,
-                colors=option_colors(self._visuals, self._tint_ids, tint),
+                colors=option_colors(self._visuals, self._tint_ids, tint, fixed),
                 trace_colors=self._trace_colors(tint),
                 marks=marks,
             )

@@ -128,3 +128,80 @@ class Browser:
                 self.proc.kill()
                 self.proc.wait(5)
             self._profile.cleanup()
+
+
+# -- pixels -------------------------------------------------------------------------------
+PANEL = 270
+"""Width of the viewer's docked control panel (width "small"), pixels: not the 3D view."""
+TOAST = 160
+"""Height of chromium's "software WebGL" toast at the top left, pixels."""
+
+
+def tint_pixels(img: np.ndarray, tint: tuple[int, int, int], tol: int = 45) -> np.ndarray:
+    """(H, W) bool: pixels within `tol` of `tint` in every channel."""
+    return np.abs(img.astype(int) - np.array(tint)).max(axis=-1) <= tol
+
+
+def view_of(img: np.ndarray) -> np.ndarray:
+    """The 3D view of a screenshot: without the panel and the toast rows."""
+    return img[TOAST:, : img.shape[1] - PANEL]
+
+
+def halves(img: np.ndarray, a: tuple, b: tuple, split: str = "lr") -> dict[str, int]:
+    """Pixel counts of colours a and b in the two halves of the 3D view.
+
+    Args:
+        img: (H, W, 3) screenshot.
+        a, b: RGB of option A and option B.
+        split: "lr" (A expected left, B right) or "tb" (A expected top, B bottom).
+
+    Returns:
+        {"a_first", "a_second", "b_first", "b_second"}: counts in the half where each is
+        expected ("first" = left or top) and in the other.
+    """
+    view = img[:, : img.shape[1] - PANEL]
+    top = TOAST if split == "lr" else 0
+    view = view[top:]
+    if split == "tb":
+        # The toast covers the top-left corner; leave its columns out of both halves.
+        view = view[:, 330:]
+    mask_a, mask_b = tint_pixels(view, a), tint_pixels(view, b)
+    if split == "lr":
+        mid = view.shape[1] // 2
+        first, second = np.s_[:, :mid], np.s_[:, mid:]
+    else:
+        mid = view.shape[0] // 2
+        first, second = np.s_[:mid], np.s_[mid:]
+    return {
+        "a_first": int(mask_a[first].sum()),
+        "a_second": int(mask_a[second].sum()),
+        "b_first": int(mask_b[first].sum()),
+        "b_second": int(mask_b[second].sum()),
+    }
+
+
+def both_options(img: np.ndarray, a: tuple, b: tuple, split: str = "lr", least: int = 50) -> bool:
+    """A's colour in its half, B's in the other, each clearly more than in the wrong half."""
+    s = halves(img, a, b, split)
+    return (
+        s["a_first"] > least
+        and s["a_first"] > 5 * s["a_second"]
+        and s["b_second"] > least
+        and s["b_second"] > 5 * s["b_first"]
+    )
+
+
+def drawn(img: np.ndarray) -> bool:
+    """Not a blank canvas: the 3D view has structure."""
+    return float(view_of(img).std()) > 8.0
+
+
+def close_toasts(browser: Browser) -> None:
+    """Click away viser's notifications (the software-WebGL warning), for clean screenshots."""
+    browser.call(
+        "Runtime.evaluate",
+        expression=(
+            "document.querySelectorAll('.mantine-Notification-closeButton,"
+            " .mantine-Notifications-root button').forEach(b => b.click())"
+        ),
+    )
