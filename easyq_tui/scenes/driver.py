@@ -91,8 +91,10 @@ class Driver(Scene):
     camera_fov: ClassVar[float] = 45.0
     tint_bodies: ClassVar[tuple[str, ...]] = ("ego",)
     label_position: ClassVar[tuple[float, float, float]] = (0.0, 3.9, 0.05)
+    # Shaded yellow passes for B's orange in a screenshot; the other car is green here.
+    view_colors: ClassVar[dict[str, tuple[int, int, int]]] = {"other_body": (60, 170, 90)}
     view_legend: ClassVar[str] = (
-        "**A** (blue car) is on the left road, **B** (orange car) on the right; the yellow car "
+        "**A** (blue car) is on the left road, **B** (orange car) on the right; the green car "
         "is the other car, the same in both. Dotted lines: lane centres."
     )
 

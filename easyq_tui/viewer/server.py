@@ -51,8 +51,8 @@ LEGEND = "**A** (blue) is on the left, **B** (orange) on the right."
 NEUTRAL_FOR = {TINT_A: (150, 150, 160), TINT_B: (120, 110, 100)}
 """Greys drawn instead of scene colours that would pass for an option's colour."""
 _CLASH = 70  # max |RGB difference| at which a scene colour passes for an option's colour
-_DARK = 80  # geoms of a tinted body darker than this (a car's cabin) keep their colour
-DEFAULT_FOV_DEG = 50.0
+_DARK = 80  # geoms of a tinted body darker than this (a car's cabin) get a darker tint
+DEFAULT_FOV_DEG = 75.0  # viser's own default, what Fetch was framed with
 SPEEDS = (0.25, 0.5, 1.0, 2.0)
 # The time slider is moved from the playback thread; 10 Hz is smooth enough for a slider
 # and keeps GUI messages out of the per-frame budget.
@@ -172,8 +172,8 @@ def option_colors(
 ) -> dict[int, tuple[int, int, int]]:
     """The colours one copy draws instead of the model's.
 
-    The moving body of an option (`tinted` bodies) takes the option's tint, except its dark
-    details; any other geom whose colour would pass for A's or B's tint turns grey, so blue
+    The moving body of an option (`tinted` bodies) takes the option's tint (a darker shade
+    for its dark details); any other geom whose colour would pass for A's or B's tint turns grey, so blue
     and orange always mean "option A" and "option B".
 
     Args:
@@ -187,8 +187,10 @@ def option_colors(
     """
     out: dict[int, tuple[int, int, int]] = {}
     for v in visuals.geoms:
-        if v.body in tinted and _luminance(v.rgb) >= _DARK and v.kind != "plane":
-            out[v.geom] = tint
+        if v.body in tinted and v.kind != "plane":
+            # Dark details (a car's cabin) take a darker shade, so the shape still reads.
+            dark = _luminance(v.rgb) < _DARK
+            out[v.geom] = tuple(int(0.6 * c) for c in tint) if dark else tint
             continue
         if fixed and v.geom in fixed:
             out[v.geom] = fixed[v.geom]
@@ -545,7 +547,7 @@ class Viewer:
 
     @property
     def camera_fov(self) -> float:
-        """The scene's vertical field of view, radians (`camera_fov` in degrees, else 50)."""
+        """The scene's vertical field of view, radians (`camera_fov` in degrees, else 75)."""
         return float(np.deg2rad(getattr(self.scene, "camera_fov", None) or DEFAULT_FOV_DEG))
 
     def _trace_colors(self, tint: tuple[int, int, int]) -> dict[int, tuple[int, int, int]]:

@@ -135,6 +135,8 @@ PANEL = 270
 """Width of the viewer's docked control panel (width "small"), pixels: not the 3D view."""
 TOAST = 160
 """Height of chromium's "software WebGL" toast at the top left, pixels."""
+GIZMO = 80
+"""Size of viser's world-axes gizmo in the bottom-left corner, pixels."""
 
 
 def tint_pixels(img: np.ndarray, tint: tuple[int, int, int], tol: int = 45) -> np.ndarray:
@@ -147,25 +149,27 @@ def view_of(img: np.ndarray) -> np.ndarray:
     return img[TOAST:, : img.shape[1] - PANEL]
 
 
-def halves(img: np.ndarray, a: tuple, b: tuple, split: str = "lr") -> dict[str, int]:
+def halves(img: np.ndarray, a: tuple, b: tuple, split: str = "lr", tol: int = 45) -> dict[str, int]:
     """Pixel counts of colours a and b in the two halves of the 3D view.
 
     Args:
         img: (H, W, 3) screenshot.
         a, b: RGB of option A and option B.
         split: "lr" (A expected left, B right) or "tb" (A expected top, B bottom).
+        tol: colour tolerance (lit, shaded surfaces need more than flat traces).
 
     Returns:
         {"a_first", "a_second", "b_first", "b_second"}: counts in the half where each is
         expected ("first" = left or top) and in the other.
     """
-    view = img[:, : img.shape[1] - PANEL]
+    view = img[:, : img.shape[1] - PANEL].copy()
+    view[-GIZMO:, :GIZMO] = 255  # the world-axes gizmo's red and green blend into orange
     top = TOAST if split == "lr" else 0
     view = view[top:]
     if split == "tb":
         # The toast covers the top-left corner; leave its columns out of both halves.
         view = view[:, 330:]
-    mask_a, mask_b = tint_pixels(view, a), tint_pixels(view, b)
+    mask_a, mask_b = tint_pixels(view, a, tol), tint_pixels(view, b, tol)
     if split == "lr":
         mid = view.shape[1] // 2
         first, second = np.s_[:, :mid], np.s_[:, mid:]
@@ -180,9 +184,11 @@ def halves(img: np.ndarray, a: tuple, b: tuple, split: str = "lr") -> dict[str, 
     }
 
 
-def both_options(img: np.ndarray, a: tuple, b: tuple, split: str = "lr", least: int = 50) -> bool:
+def both_options(
+    img: np.ndarray, a: tuple, b: tuple, split: str = "lr", least: int = 50, tol: int = 45
+) -> bool:
     """A's colour in its half, B's in the other, each clearly more than in the wrong half."""
-    s = halves(img, a, b, split)
+    s = halves(img, a, b, split, tol)
     return (
         s["a_first"] > least
         and s["a_first"] > 5 * s["a_second"]
@@ -205,3 +211,40 @@ def close_toasts(browser: Browser) -> None:
             " .mantine-Notifications-root button').forEach(b => b.click())"
         ),
     )
+
+
+def project(
+    points: np.ndarray,
+    position: tuple[float, float, float],
+    look_at: tuple[float, float, float],
+    fov_deg: float,
+    view: tuple[int, int],
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0),
+) -> np.ndarray:
+    """Pixel coordinates of world points in a pinhole camera (viser's perspective camera).
+
+    Args:
+        points: (N, 3) world points.
+        position: camera position.
+        look_at: the point at the centre of the view.
+        fov_deg: vertical field of view, degrees.
+        view: (width, height) of the 3D canvas, pixels.
+        up: world up.
+
+    Returns:
+        (N, 2) pixel (x, y), origin at the canvas's top left; points behind the camera get nan.
+    """
+    position, look_at, up = (np.asarray(v, dtype=float) for v in (position, look_at, up))
+    forward = look_at - position
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    d = np.asarray(points, dtype=float) - position
+    x, y, z = d @ right, d @ true_up, d @ forward
+    half = np.tan(np.deg2rad(fov_deg) / 2.0)
+    width, height = view
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ndc_x = np.where(z > 0, x / (z * half * width / height), np.nan)
+        ndc_y = np.where(z > 0, y / (z * half), np.nan)
+    return np.stack([(ndc_x + 1.0) * width / 2.0, (1.0 - ndc_y) * height / 2.0], axis=1)

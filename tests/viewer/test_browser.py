@@ -7,6 +7,8 @@ import pytest
 
 from easyq_tui.viewer.server import TINT_A, TINT_B
 
+from .cdp import PANEL, TOAST, halves
+from .cdp import both_options as cdp_both_options
 from .conftest import CHROMIUM, toy_rollout
 
 pytestmark = [
@@ -18,36 +20,15 @@ pytestmark = [
 ]
 
 WIDTH, HEIGHT = 1000, 640
-# The viewer's fixed control panel (260 px at width "small") holds blue and orange buttons,
-# and chromium shows a "software WebGL" toast at the top left: look only at the 3D view.
-PANEL, TOAST = 270, 160
-
-
-def tint_pixels(img: np.ndarray, tint: tuple[int, int, int], tol: int = 45) -> np.ndarray:
-    return np.abs(img.astype(int) - np.array(tint)).max(axis=-1) <= tol
 
 
 def sides(img: np.ndarray) -> dict[str, int]:
     """Blue (A) and orange (B) pixel counts in the left and right half of the 3D view."""
-    view = img[TOAST:, : WIDTH - PANEL]
-    mid = (WIDTH - PANEL) // 2  # the camera looks at the middle between A and B
-    blue, orange = tint_pixels(view, TINT_A), tint_pixels(view, TINT_B)
-    return {
-        "blue_left": int(blue[:, :mid].sum()),
-        "blue_right": int(blue[:, mid:].sum()),
-        "orange_left": int(orange[:, :mid].sum()),
-        "orange_right": int(orange[:, mid:].sum()),
-    }
+    return halves(img, TINT_A, TINT_B, "lr")
 
 
 def both_options(img: np.ndarray) -> bool:
-    s = sides(img)
-    return (
-        s["blue_left"] > 50
-        and s["blue_left"] > 5 * s["blue_right"]
-        and s["orange_right"] > 50
-        and s["orange_right"] > 5 * s["orange_left"]
-    )
+    return cdp_both_options(img, TINT_A, TINT_B, "lr")
 
 
 def test_screenshots_show_both_options_and_follow_the_question(viewer, toy_model, tmp_path):
@@ -88,3 +69,157 @@ def test_screenshots_show_both_options_and_follow_the_question(viewer, toy_model
         assert both_options(second), sides(second)
     finally:
         browser.close()
+
+
+# -- the four real scenes: one viewer server per scene, shared by its tests ---------------
+SCENE_SIZE = (1400, 900)  # the window a person uses; the issue's trials were at this size
+RELOAD_SIZE = (1000, 640)  # smaller: ten software-rendered loads per scene
+RELOADS = 10
+DRAW_TIMEOUT = 90.0  # seconds; a load under a busy machine took up to 16 s
+
+
+def split_of(name: str) -> str:
+    from .screenshots import SPLIT
+
+    return SPLIT.get(name, "lr")
+
+
+@pytest.fixture(scope="module", params=["lds", "driver", "tosser", "fetch"])
+def scene_viewer(request):
+    """A started viewer of one real scene, showing a question paused at its end."""
+    from easyq_tui import scenes
+    from easyq_tui.viewer import Viewer
+
+    from .screenshots import show_question
+
+    scene = scenes.load(request.param)
+    viewer = Viewer(scene, port=0)
+    viewer.start()
+    a, b = show_question(viewer, scene)
+    yield request.param, scene, viewer, (a, b)
+    viewer.stop()
+
+
+def horizontal_extent(mask: np.ndarray, least: int = 2) -> int:
+    """Width in pixels of the columns holding at least `least` pixels of the mask."""
+    cols = np.flatnonzero(mask.sum(axis=0) >= least)
+    return int(cols[-1] - cols[0] + 1) if len(cols) else 0
+
+
+def label_ink(img: np.ndarray, anchor: np.ndarray) -> int:
+    """Dark (text) pixels in the box a bottom-centred label occupies above `anchor` (x, y)."""
+    x, y = int(round(anchor[0])), int(round(anchor[1]))
+    box = img[max(y - 48, 0) : max(y, 0), max(x - 22, 0) : x + 22]
+    return int((box.max(axis=-1) < 90).sum())
+
+
+def test_each_scene_shows_a_and_b_in_their_halves_and_the_finish_shows_one(scene_viewer, tmp_path):
+    """Issue 13.4 / 20: both options' colours in their halves; after finish only one copy
+    (no orange, no stray "B" label); Tosser seen from the side."""
+    import imageio.v3 as iio
+
+    from .cdp import Browser, project
+
+    name, scene, viewer, (a, b) = scene_viewer
+    split = split_of(name)
+    if name == "tosser":
+        # The two tosses that go farthest: seen end-on their arcs would be vertical lines.
+        controls = scene.sample_controls(32, np.random.default_rng(1))
+        far = np.argsort(scene.raw_features(controls)[:, 0])[-2:]
+        a, b = (scene.rollout(u) for u in controls[far])
+        viewer.show_pair(a, b, title="Question 1", weak=True)
+        viewer.playback.seek(a.duration)
+        viewer.render_frame(a.duration)
+    width, height = SCENE_SIZE
+    browser = Browser(CHROMIUM, viewer.url, SCENE_SIZE)
+    try:
+        img = browser.wait_for(
+            lambda im: cdp_both_options(im, TINT_A, TINT_B, split), timeout=DRAW_TIMEOUT
+        )
+        counts = halves(img, TINT_A, TINT_B, split)
+        assert cdp_both_options(img, TINT_A, TINT_B, split), (name, counts)
+        # Not only the traces: the moving bodies themselves are blue in A and orange in B.
+        traces = [h for copy in viewer._copies.values() for h in copy.traces]
+        shown = [h.visible for h in traces]
+        for h in traces:
+            h.visible = False
+        bodies = browser.wait_for(
+            lambda im: cdp_both_options(im, TINT_A, TINT_B, split, least=15, tol=60), timeout=30
+        )
+        for h, v in zip(traces, shown, strict=True):
+            h.visible = v
+        iio.imwrite(tmp_path / f"{name}-bodies.png", bodies)  # kept by pytest for a look
+        iio.imwrite(tmp_path / f"{name}.png", img)
+        assert cdp_both_options(bodies, TINT_A, TINT_B, split, least=15, tol=60), (
+            "the moving bodies are not in the options' colours",
+            halves(bodies, TINT_A, TINT_B, split, tol=60),
+        )
+        canvas = (width - 260, height)  # the docked panel is 260 px wide
+        offset = np.asarray(scene.side_offset, dtype=float)
+        top = viewer._label_and_markers()[0]
+        label_b = project(
+            (top + 0.5 * offset)[None],
+            scene.camera_position,
+            scene.camera_look_at,
+            np.rad2deg(viewer.camera_fov),
+            canvas,
+        )[0]
+        ink_pair = label_ink(img, label_b)
+        assert ink_pair > 20, f"no 'B' label drawn where expected ({label_b})"
+        if name == "tosser":
+            view = img[:, : width - PANEL]
+            mid = view.shape[0] // 2
+            blue = tint_mask(view[:mid], TINT_A)
+            orange = tint_mask(view[mid:], TINT_B)
+            extent = horizontal_extent(blue), horizontal_extent(orange)
+            # From behind the post (the old view) both arcs were ~20 px wide vertical lines.
+            assert min(extent) >= width / 10 and sum(extent) >= width / 4, extent
+
+        viewer.show_single(a, title="The best trajectory under what you taught it")
+        viewer.playback.seek(a.duration)
+        viewer.render_frame(a.duration)
+
+        def single(im):
+            s = halves(im, TINT_A, TINT_B, split)
+            return s["b_first"] + s["b_second"] < 20 and s["a_first"] + s["a_second"] > 50
+
+        finish = browser.wait_for(single, timeout=DRAW_TIMEOUT)
+        s = halves(finish, TINT_A, TINT_B, split)
+        assert single(finish), (name, s)  # one copy, A's colour only
+        ink_single = label_ink(finish, label_b)
+        assert ink_single < 0.2 * ink_pair, f"a stray 'B' label over the finish view ({ink_single})"
+    finally:
+        browser.close()
+
+
+def tint_mask(img: np.ndarray, tint) -> np.ndarray:
+    from .cdp import tint_pixels
+
+    return tint_pixels(img, tint)
+
+
+def test_each_scene_draws_on_every_fresh_page_load(scene_viewer):
+    """Issue 20: ten loads in a row, a fresh browser each time, every one drawn."""
+    import time
+
+    from .cdp import Browser
+
+    name, _scene, viewer, _ = scene_viewer
+    split = split_of(name)
+    seconds = []
+    for k in range(RELOADS):
+        t0 = time.monotonic()
+        browser = Browser(CHROMIUM, viewer.url, RELOAD_SIZE)
+        try:
+            img = browser.wait_for(
+                lambda im: cdp_both_options(im, TINT_A, TINT_B, split), timeout=DRAW_TIMEOUT
+            )
+            seconds.append(time.monotonic() - t0)
+            assert img.std() > 10, f"load {k + 1}: blank page"
+            assert cdp_both_options(img, TINT_A, TINT_B, split), (
+                f"load {k + 1} of {name} not drawn after {DRAW_TIMEOUT:.0f} s",
+                halves(img, TINT_A, TINT_B, split),
+            )
+        finally:
+            browser.close()
+    print(f"{name}: drawn after {np.median(seconds):.1f} s median, {max(seconds):.1f} s max")
