@@ -108,12 +108,12 @@ class Browser:
         png = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
         return iio.imread(io.BytesIO(png))[..., :3]
 
-    def wait_for(self, predicate, timeout: float = 60.0) -> np.ndarray:
+    def wait_for(self, predicate, timeout: float = 60.0, period: float = 0.3) -> np.ndarray:
         """Screenshots until predicate(img) holds; the last one either way."""
         deadline = time.monotonic() + timeout
         img = self.screenshot()
         while not predicate(img) and time.monotonic() < deadline:
-            time.sleep(0.3)
+            time.sleep(period)
             img = self.screenshot()
         return img
 

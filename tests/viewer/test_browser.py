@@ -73,7 +73,7 @@ def test_screenshots_show_both_options_and_follow_the_question(viewer, toy_model
 
 # -- the four real scenes: one viewer server per scene, shared by its tests ---------------
 SCENE_SIZE = (1400, 900)  # the window a person uses; the trials were at this size
-RELOAD_SIZE = (1000, 640)  # smaller: ten software-rendered loads per scene
+RELOAD_SIZE = (900, 560)  # smaller: ten software-rendered loads per scene
 RELOADS = 10
 DRAW_TIMEOUT = 90.0  # seconds; a load under a busy machine took up to 16 s
 
@@ -212,11 +212,13 @@ def test_each_scene_draws_on_every_fresh_page_load(scene_viewer):
         browser = Browser(CHROMIUM, viewer.url, RELOAD_SIZE)
         try:
             img = browser.wait_for(
-                lambda im: cdp_both_options(im, TINT_A, TINT_B, split), timeout=DRAW_TIMEOUT
+                lambda im: cdp_both_options(im, TINT_A, TINT_B, split, least=20),
+                timeout=DRAW_TIMEOUT,
+                period=0.5,
             )
             seconds.append(time.monotonic() - t0)
             assert img.std() > 10, f"load {k + 1}: blank page"
-            assert cdp_both_options(img, TINT_A, TINT_B, split), (
+            assert cdp_both_options(img, TINT_A, TINT_B, split, least=20), (
                 f"load {k + 1} of {name} not drawn after {DRAW_TIMEOUT:.0f} s",
                 halves(img, TINT_A, TINT_B, split),
             )

@@ -140,8 +140,27 @@ def test_show_single_hides_b_and_the_answer_buttons(viewer, toy_model):
     assert viewer.node("/cand_a").visible and not viewer.node("/cand_b").visible
     np.testing.assert_allclose(viewer.node("/cand_a").position, 0.0)
     assert not any(viewer.gui[k].visible for k in ("A", "B", "equal"))
+    # Issue 13.4: no stray "B" over the single trajectory, and no "A" either (nothing to
+    # tell apart); the label moved with its copy.
+    assert not viewer.node("/cand_b_label").visible
+    assert not viewer.node("/cand_a_label").visible
     viewer.show_pair(toy_rollout(toy_model, 1, 0), toy_rollout(toy_model, 1, 1), title="Q", weak=1)
     assert viewer.node("/cand_b").visible
+    assert viewer.node("/cand_a_label").visible and viewer.node("/cand_b_label").visible
+    offset = np.asarray(viewer.scene.side_offset)
+    np.testing.assert_allclose(
+        viewer.node("/cand_b_label").position - viewer.node("/cand_a_label").position, offset
+    )
+
+
+def test_question_focus_weighs_the_difference_by_the_mean_weights():
+    from easyq_tui.viewer.server import question_focus
+
+    a, b = np.array([1.0, 0.0, 3.0]), np.array([0.0, 0.5, 0.0])
+    assert question_focus(a, b) == 2  # largest |difference| without weights
+    assert question_focus(a, b, np.array([0.9, 0.1, 0.05])) == 0  # 0.9 > 0.05 * 3 = 0.15
+    assert question_focus(a, b, np.array([0.0, -0.8, 0.0])) == 1
+    assert question_focus(a, b, np.zeros(3)) == 2  # the prior's mean: back to the difference
 
 
 def test_buttons_follow_the_handler_and_the_question_kind(viewer, toy_model):
