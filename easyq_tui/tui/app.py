@@ -123,7 +123,8 @@ class EasyqApp(App[int]):
         """Show a question's two options side by side in the viewer (if it runs)."""
         if self.viewer is not None:
             title = f"Question {question.number}: which do you prefer?"
-            self._show_pair(question.i, question.j, title, bool(question.weak), True)
+            self._show_pair(question.i, question.j, title, bool(question.weak), True,
+                            features=(question.features_a, question.features_b), probs=question.probs)
 
     def show_record_in_viewer(self, record: Any) -> None:
         """Replay: show an answered question again, buttons off."""
@@ -138,11 +139,11 @@ class EasyqApp(App[int]):
             self._show_single(index)
 
     @work(thread=True, exclusive=True, group="viewer", exit_on_error=False)
-    def _show_pair(self, i: int, j: int, title: str, weak: bool, answering: bool) -> None:
+    def _show_pair(self, i: int, j: int, title: str, weak: bool, answering: bool, **panel: Any) -> None:
         try:
             a, b = self.session.rollout(i), self.session.rollout(j)
             self.viewer.set_answer_handler(self._answer_from_viewer if answering else None)
-            self.viewer.show_pair(a, b, title=title, weak=weak)
+            self.viewer.show_pair(a, b, title=title, weak=weak, **panel)
             keys = "1 = A, 2 = B, = about equal" if weak else "1 = A, 2 = B"
             self.viewer.set_status(f"Answer with the buttons, or in the terminal ({keys})."
                                    if answering else "Replay: read-only.")

@@ -32,6 +32,9 @@ async def test_browser_click_answers_and_finish_shows_the_best(new_session) -> N
             await asyncio.to_thread(
                 client.wait_for, lambda m: any(x["type"] == "GuiButtonMessage" for x in m))
             await settle(pilot)
+            # The question's chances and main feature reach the browser panel too.
+            await until(pilot, lambda: viewer.gui["chance"].visible, "the chances in the viewer")
+            assert "▶" in viewer.gui["features"].content
             await asyncio.to_thread(client.click, viewer.gui["B"]._impl.uuid)
             await until(pilot, lambda: len(session.records) == 1, "the click was recorded")
             await settle(pilot)
