@@ -550,9 +550,11 @@ class Viewer:
         """The scene's vertical field of view, radians (`camera_fov` in degrees, else 75)."""
         return float(np.deg2rad(getattr(self.scene, "camera_fov", None) or DEFAULT_FOV_DEG))
 
-    def _trace_colors(self, tint: tuple[int, int, int]) -> dict[int, tuple[int, int, int]]:
+    def _trace_colors(
+        self, tint: tuple[int, int, int], fixed: dict[int, tuple[int, int, int]]
+    ) -> dict[int, tuple[int, int, int]]:
         """Trace colour per traced body: the option's tint for its own moving body; a body
-        that is not the option's (Driver's other car) gets a shade darker than its own colour."""
+        that is not the option's (Driver's other car) is traced in its own colour."""
         if not self._tint_ids:
             return {}
         out: dict[int, tuple[int, int, int]] = {}
@@ -560,10 +562,9 @@ class Viewer:
             if b in self._tint_ids:
                 out[b] = tint
                 continue
-            own = [v.rgb for v in self._visuals.geoms if v.body == b]
+            own = [fixed.get(v.geom, v.rgb) for v in self._visuals.geoms if v.body == b]
             bright = max(own, key=_luminance) if own else (90, 90, 90)
-            shade = (int(0.8 * bright[0]), int(0.8 * bright[1]), int(0.8 * bright[2]))
-            out[b] = (90, 90, 90) if any(_clashes(shade, t) for t in NEUTRAL_FOR) else shade
+            out[b] = (90, 90, 90) if any(_clashes(bright, t) for t in NEUTRAL_FOR) else bright
         return out
 
     def _build_scene(self, server: Any) -> None:
@@ -596,7 +597,7 @@ class Viewer:
                 marker_radius=radii,
                 trace_thickness=4.0,
                 colors=option_colors(self._visuals, self._tint_ids, tint, fixed),
-                trace_colors=self._trace_colors(tint),
+                trace_colors=self._trace_colors(tint, fixed),
                 marks=marks,
             )
         # Plain lights instead of viser's HDRI environment map and shadows: on software
