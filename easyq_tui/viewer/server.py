@@ -295,7 +295,11 @@ class Viewer:
 
     Args:
         scene: the scene whose `model` is drawn (`trace_bodies`, `camera_position`,
-            `camera_look_at`, `side_offset` are used too).
+            `camera_look_at`, `side_offset` are used too). Optional view attributes:
+            `camera_fov` (degrees), `tint_bodies` (drawn blue in A, orange in B),
+            `view_colors` (geom name -> RGB), `view_hidden_geoms`, `label_position`,
+            `view_marks()` (easyq_tui.scenes.marks), `view_legend`, `view_note`, and for the
+            panel `feature_names`, `feature_phrase(k)` / `feature_units`, `raw_from_normalised`.
         host: address to listen on; loopback by default (see host_warning).
         port: port to try; 0 picks a free one. viser moves to port+1 when it is busy, so
             read `port` / `url` after start().
