@@ -131,10 +131,22 @@ def test_each_scene_shows_a_and_b_in_their_halves_and_the_finish_shows_one(scene
         viewer.playback.seek(a.duration)
         viewer.render_frame(a.duration)
     width, height = SCENE_SIZE
+    canvas = (width - 260, height)  # the docked panel is 260 px wide
+    offset = np.asarray(scene.side_offset, dtype=float)
+    top = viewer._label_and_markers()[0]
+    label_b = project(
+        (top + 0.5 * offset)[None],
+        scene.camera_position,
+        scene.camera_look_at,
+        np.rad2deg(viewer.camera_fov),
+        canvas,
+    )[0]
     browser = Browser(CHROMIUM, viewer.url, SCENE_SIZE)
     try:
+        # The labels' text is drawn a little after the geometry (its font is loaded then).
         img = browser.wait_for(
-            lambda im: cdp_both_options(im, TINT_A, TINT_B, split), timeout=DRAW_TIMEOUT
+            lambda im: cdp_both_options(im, TINT_A, TINT_B, split) and label_ink(im, label_b) > 20,
+            timeout=DRAW_TIMEOUT,
         )
         counts = halves(img, TINT_A, TINT_B, split)
         assert cdp_both_options(img, TINT_A, TINT_B, split), (name, counts)
@@ -154,16 +166,6 @@ def test_each_scene_shows_a_and_b_in_their_halves_and_the_finish_shows_one(scene
             "the moving bodies are not in the options' colours",
             halves(bodies, TINT_A, TINT_B, split, tol=60),
         )
-        canvas = (width - 260, height)  # the docked panel is 260 px wide
-        offset = np.asarray(scene.side_offset, dtype=float)
-        top = viewer._label_and_markers()[0]
-        label_b = project(
-            (top + 0.5 * offset)[None],
-            scene.camera_position,
-            scene.camera_look_at,
-            np.rad2deg(viewer.camera_fov),
-            canvas,
-        )[0]
         ink_pair = label_ink(img, label_b)
         assert ink_pair > 20, f"no 'B' label drawn where expected ({label_b})"
         if name == "tosser":
@@ -203,8 +205,10 @@ def test_each_scene_draws_on_every_fresh_page_load(scene_viewer):
     import time
 
     from .cdp import Browser
+    from .screenshots import show_question
 
-    name, _scene, viewer, _ = scene_viewer
+    name, scene, viewer, _ = scene_viewer
+    show_question(viewer, scene)  # another test may have left the finish view on
     split = split_of(name)
     seconds = []
     for k in range(RELOADS):
