@@ -249,3 +249,30 @@ def test_a_stopped_viewer_starts_again_and_plays(toy_scene, toy_model):
         assert v.node("/cand_b/trace0").visible
     finally:
         v.stop()
+
+
+def test_feature_panel_uses_the_scenes_unit_phrases_and_raw_values_when_it_has_them():
+    """The panel says what each feature measures, in its unit, with A's and B's raw values."""
+    from easyq_tui.viewer.server import feature_panel
+
+    class Plain:
+        feature_names = ("off the target speed", "close to the other car")
+
+    class WithUnits(Plain):
+        feature_std = np.array([2.0, 0.5])
+
+        def feature_phrase(self, k):
+            return ("mean (v − 1)², v in m/s, (m/s)²", "mean exp(−7 Δx² − 3 Δy²)")[k]
+
+        def raw_from_normalised(self, f):
+            return np.asarray(f) * self.feature_std
+
+    a, b = np.array([1.0, 4.0]), np.array([0.5, 2.0])
+    plain = feature_panel(Plain(), (a, b), focus=1).splitlines()
+    assert "- ▶ **close to the other car** · A 4 · B 2" in plain
+    assert any("divided by each feature's spread" in line for line in plain)  # unitless: said so
+    rich = feature_panel(WithUnits(), (a, b), focus=0).splitlines()
+    assert "- ▶ **off the target speed**: mean (v − 1)², v in m/s, (m/s)² · A 2 · B 1" in rich
+    assert "- **close to the other car**: mean exp(−7 Δx² − 3 Δy²) · A 2 · B 1" in rich
+    assert not any("spread" in line for line in rich)
+    assert rich[0] == "This question is mostly about **off the target speed** (▶)."
