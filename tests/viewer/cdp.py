@@ -135,6 +135,8 @@ PANEL = 270
 """Width of the viewer's docked control panel (width "small"), pixels: not the 3D view."""
 TOAST = 160
 """Height of chromium's "software WebGL" toast at the top left, pixels."""
+TOAST_WIDTH = 330
+"""Its width."""
 GIZMO = 80
 """Size of viser's world-axes gizmo in the bottom-left corner, pixels."""
 
@@ -164,11 +166,7 @@ def halves(img: np.ndarray, a: tuple, b: tuple, split: str = "lr", tol: int = 45
     """
     view = img[:, : img.shape[1] - PANEL].copy()
     view[-GIZMO:, :GIZMO] = 255  # the world-axes gizmo's red and green blend into orange
-    top = TOAST if split == "lr" else 0
-    view = view[top:]
-    if split == "tb":
-        # The toast covers the top-left corner; leave its columns out of both halves.
-        view = view[:, 330:]
+    view[:TOAST, :TOAST_WIDTH] = 255  # the toast has an orange bar
     mask_a, mask_b = tint_pixels(view, a, tol), tint_pixels(view, b, tol)
     if split == "lr":
         mid = view.shape[1] // 2
