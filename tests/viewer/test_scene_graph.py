@@ -140,8 +140,27 @@ def test_show_single_hides_b_and_the_answer_buttons(viewer, toy_model):
     assert viewer.node("/cand_a").visible and not viewer.node("/cand_b").visible
     np.testing.assert_allclose(viewer.node("/cand_a").position, 0.0)
     assert not any(viewer.gui[k].visible for k in ("A", "B", "equal"))
+    # Issue 13.4: no stray "B" over the single trajectory, and no "A" either (nothing to
+    # tell apart); the label moved with its copy.
+    assert not viewer.node("/cand_b_label").visible
+    assert not viewer.node("/cand_a_label").visible
     viewer.show_pair(toy_rollout(toy_model, 1, 0), toy_rollout(toy_model, 1, 1), title="Q", weak=1)
     assert viewer.node("/cand_b").visible
+    assert viewer.node("/cand_a_label").visible and viewer.node("/cand_b_label").visible
+    offset = np.asarray(viewer.scene.side_offset)
+    np.testing.assert_allclose(
+        viewer.node("/cand_b_label").position - viewer.node("/cand_a_label").position, offset
+    )
+
+
+def test_question_focus_weighs_the_difference_by_the_mean_weights():
+    from easyq_tui.viewer.server import question_focus
+
+    a, b = np.array([1.0, 0.0, 3.0]), np.array([0.0, 0.5, 0.0])
+    assert question_focus(a, b) == 2  # largest |difference| without weights
+    assert question_focus(a, b, np.array([0.9, 0.1, 0.05])) == 0  # 0.9 > 0.05 * 3 = 0.15
+    assert question_focus(a, b, np.array([0.0, -0.8, 0.0])) == 1
+    assert question_focus(a, b, np.zeros(3)) == 2  # the prior's mean: back to the difference
 
 
 def test_buttons_follow_the_handler_and_the_question_kind(viewer, toy_model):
@@ -230,3 +249,30 @@ def test_a_stopped_viewer_starts_again_and_plays(toy_scene, toy_model):
         assert v.node("/cand_b/trace0").visible
     finally:
         v.stop()
+
+
+def test_feature_panel_uses_the_scenes_unit_phrases_and_raw_values_when_it_has_them():
+    """The panel says what each feature measures, in its unit, with A's and B's raw values."""
+    from easyq_tui.viewer.server import feature_panel
+
+    class Plain:
+        feature_names = ("off the target speed", "close to the other car")
+
+    class WithUnits(Plain):
+        feature_std = np.array([2.0, 0.5])
+
+        def feature_phrase(self, k):
+            return ("mean (v − 1)², v in m/s, (m/s)²", "mean exp(−7 Δx² − 3 Δy²)")[k]
+
+        def raw_from_normalised(self, f):
+            return np.asarray(f) * self.feature_std
+
+    a, b = np.array([1.0, 4.0]), np.array([0.5, 2.0])
+    plain = feature_panel(Plain(), (a, b), focus=1).splitlines()
+    assert "- ▶ **close to the other car** · A 4 · B 2" in plain
+    assert any("divided by each feature's spread" in line for line in plain)  # unitless: said so
+    rich = feature_panel(WithUnits(), (a, b), focus=0).splitlines()
+    assert "- ▶ **off the target speed**: mean (v − 1)², v in m/s, (m/s)² · A 2 · B 1" in rich
+    assert "- **close to the other car**: mean exp(−7 Δx² − 3 Δy²) · A 2 · B 1" in rich
+    assert not any("spread" in line for line in rich)
+    assert rich[0] == "This question is mostly about **off the target speed** (▶)."
