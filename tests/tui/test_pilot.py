@@ -383,8 +383,9 @@ async def test_the_header_warns_when_the_viewer_is_visible_on_the_network(new_se
 async def test_quit_does_not_wait_for_a_long_search(sessions_dir) -> None:
     from easyq_tui.engine import SessionConfig
 
-    # 3000 trajectories: the first question is a search over 4.5 million pairs, seconds here.
-    session = LoopSession.create(SessionConfig(scene="lds", pool_size=3000, seed=0),
+    # 8000 trajectories: the first question is a search over 32 million pairs, seconds here
+    # even with the float32 kernel on a quiet machine (q is pressed within ~0.1 s of its start).
+    session = LoopSession.create(SessionConfig(scene="lds", pool_size=8000, seed=0),
                                  sessions_dir / "big.json")
     app = make_app(session)
     async with app.run_test(size=SIZE) as pilot:
