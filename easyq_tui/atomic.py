@@ -23,17 +23,18 @@ def write_atomic(path: Path | str, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)
 
 
 def _mode_for(path: Path) -> int:
     try:
         return path.stat().st_mode & 0o7777
     except OSError:
-        return 0o666 & ~_umask()
+        return 0o666 & ~umask()
 
 
-def _umask() -> int:
+def umask() -> int:
+    """The process's file-creation mask."""
     # Read it without os.umask(), whose set-and-restore would race with other threads' file creation.
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
@@ -46,7 +47,8 @@ def _umask() -> int:
     return mask
 
 
-def _fsync_dir(folder: Path) -> None:
+def fsync_dir(folder: Path) -> None:
+    """fsync a folder, so the names created or renamed in it are on disk."""
     # The rename is durable only once the directory entry is on disk.
     try:
         fd = os.open(folder, os.O_RDONLY)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import threading
+import weakref
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
 from datetime import datetime
@@ -23,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from easyq_tui import options
 from easyq_tui import session as store
 from easyq_tui.errors import EasyqError, SessionError
 from easyq_tui.session import PosteriorRecord, QueryRecord, SessionRecord
@@ -72,16 +74,26 @@ class SessionConfig:
         if self.query_type not in QUERY_TYPES:
             raise EasyqError(f"unknown query type {self.query_type!r} (choose weak or strict)")
         if self.delta != "learn":
-            if isinstance(self.delta, str) or not (float(self.delta) >= 0):
-                raise EasyqError(f"delta must be a number >= 0 or 'learn', not {self.delta!r}")
+            if (isinstance(self.delta, (str, bool)) or not np.isfinite(self.delta)
+                    or not 0 <= self.delta <= options.DELTA_MAX):
+                raise EasyqError(f"delta must be a number in [0, {options.DELTA_MAX:g}] or "
+                                 f"'learn', not {self.delta!r}")
+            if self.weak and self.delta == 0:
+                raise EasyqError("a session with About Equal needs delta > 0 (at delta 0 'About "
+                                 "Equal' has probability 0); use --strict for A/B questions")
         if self.cost_kind not in COST_KINDS:
             raise EasyqError(f"unknown cost {self.cost_kind!r} (choose constant or interpretability)")
-        if not np.isfinite(self.cost):
-            raise EasyqError("the cost epsilon must be a finite number")
-        if self.pool_size < 2:
-            raise EasyqError("the pool needs at least 2 trajectories")
-        if self.n_samples < 2:
-            raise EasyqError("the posterior needs at least 2 samples")
+        if (isinstance(self.cost, (str, bool)) or not np.isfinite(self.cost)
+                or not 0 <= self.cost <= options.COST_MAX):
+            raise EasyqError(f"the cost epsilon must be a number of bits in [0, "
+                             f"{options.COST_MAX:g}], not {self.cost!r}")
+        for name, value, low, high in (
+                ("pool_size", self.pool_size, options.POOL_MIN, options.POOL_MAX),
+                ("seed", self.seed, 0, options.SEED_MAX),
+                ("n_samples", self.n_samples, options.SAMPLES_MIN, options.SAMPLES_MAX)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                    or not low <= value <= high:
+                raise EasyqError(f"{name} must be an integer from {low} to {high}, not {value!r}")
         if self.schedule is not None:
             unknown = set(self.schedule) - set(self.methods)
             if unknown:
@@ -176,7 +188,7 @@ class LoopSession:
     """A question-asking session backed by its session file (see the module docstring)."""
 
     def __init__(self, path: Path, config: SessionConfig, record: SessionRecord, pool: Any,
-                 read_only: bool = False) -> None:
+                 read_only: bool = False, lock: store.SessionLock | None = None) -> None:
         from easyq_tui import scenes
 
         self.path = Path(path)
@@ -188,6 +200,12 @@ class LoopSession:
         self._lock = threading.RLock()
         self._question: Question | None = None
         self._rollouts: dict[int, Any] = {}
+        self._file_lock = lock
+        self._created = False
+        self._closed = False
+        if lock is not None:
+            # A session object dropped without close() (tests, the bench) gives its lock back.
+            self._finalizer = weakref.finalize(self, lock.release)
         self._restore()
 
     # ---- construction -------------------------------------------------------------------
@@ -195,35 +213,57 @@ class LoopSession:
     @classmethod
     def create(cls, config: SessionConfig, path: Path | str | None = None, *,
                progress: Progress | None = None) -> LoopSession:
-        """Start a new session and write its file (never over an existing one)."""
+        """Start a new session and write its file (never over an existing one).
+
+        With no `path` the file is `sessions/<date>-<time>-<scene>.json`, or `...-2.json`,
+        `...-3.json` when that name is taken (even by a session started the same second).
+        The folder is checked (created if needed, and written to) before the pool is built.
+
+        Raises:
+            EasyqError: the file exists, its folder cannot be written, or it is open in another
+                easyq; nothing is written then.
+        """
         from easyq_tui import locations
         from easyq_tui.pool import load_pool
 
         if path is None:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-            path = locations.sessions_dir() / f"{stamp}-{config.scene}.json"
-            n = 1
-            while path.exists():
-                n += 1
-                path = path.with_name(f"{stamp}-{config.scene}-{n}.json")
-        path = Path(path)
-        if path.exists():
-            raise EasyqError(f"{path}: already exists (resume it with --session, or choose another path)")
-        if not path.parent.is_dir():
-            raise EasyqError(f"{path}: the folder {path.parent} does not exist")
-        pool = load_pool(config.scene, config.pool_size, config.seed, workers=os.cpu_count() or 1,
-                         progress=progress)
-        rng = _session_rng(config.seed)
-        prior = {m: _to_record(_prior(pool.features.shape[1], rng, config)) for m in config.methods}
-        record = SessionRecord(
-            config=config.to_json(),
-            pool={"scene": pool.scene, "size": pool.size, "seed": pool.seed,
-                  "fingerprint": pool.fingerprint},
-            rng=rng.bit_generator.state,
-            prior=prior,
-        )
-        session = cls(path, config, record, pool)
-        store.save(record, path)
+            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{config.scene}")
+        else:
+            path = Path(path)
+            _check_folder(path)
+            if path.exists() or path.is_symlink():
+                raise EasyqError(f"{path}: already exists (resume it with --session, or choose "
+                                 "another path)")
+            lock = store.SessionLock.acquire(path)
+        try:
+            if path.exists() or path.is_symlink():
+                raise EasyqError(f"{path}: already exists (resume it with --session, or choose "
+                                 "another path)")
+            pool = load_pool(config.scene, config.pool_size, config.seed,
+                             workers=os.cpu_count() or 1, progress=progress)
+            rng = _session_rng(config.seed)
+            prior = {m: _to_record(_prior(pool.features.shape[1], rng, config))
+                     for m in config.methods}
+            record = SessionRecord(
+                config=config.to_json(),
+                pool={"scene": pool.scene, "size": pool.size, "seed": pool.seed,
+                      "fingerprint": pool.fingerprint},
+                rng=rng.bit_generator.state,
+                prior=prior,
+            )
+            session = cls(path, config, record, pool, lock=lock)
+            try:
+                store.create(record, path)
+            except FileExistsError:
+                raise EasyqError(f"{path}: already exists (made by another program as this "
+                                 "session started; nothing was written)") from None
+            except OSError as exc:
+                raise EasyqError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        except BaseException:
+            lock.release()
+            raise
+        session._created = True
         return session
 
     @classmethod
@@ -231,33 +271,72 @@ class LoopSession:
              read_only: bool = False) -> LoopSession:
         """Resume (or, read-only, replay) a session from its file.
 
+        Resuming locks the file for this process (see `store.SessionLock`) and removes the
+        temporary files a kill during a save left beside it; replay reads only.
+
         Raises:
-            SessionError: the file is corrupt, truncated, of a newer schema, from an unknown scene
-                or made with a different pool. The file is left untouched.
+            SessionError: the file is corrupt, truncated, of a newer schema, from an unknown scene,
+                made with a different pool, or open for writing in another easyq. The file is
+                left untouched.
         """
         from easyq_tui import scenes
         from easyq_tui.pool import load_pool
 
         path = Path(path)
-        record = store.load(path)
-        if record.scene not in scenes.names():
-            raise SessionError(f"{path}: unknown scene {record.scene!r}")
+        lock = None if read_only else store.SessionLock.acquire(path)
         try:
-            config = SessionConfig.from_json(record.config)
-        except SessionError as exc:
-            raise SessionError(f"{path}: {exc}") from None
-        if set(record.prior) != set(config.methods):
-            raise SessionError(f"{path}: learners {sorted(record.prior)} do not match the config")
-        pool = load_pool(config.scene, config.pool_size, config.seed, workers=os.cpu_count() or 1,
-                         progress=progress)
-        if pool.fingerprint != record.pool.get("fingerprint"):
-            raise SessionError(f"{path}: made with a different pool (its trajectories are not this "
-                               f"machine's {config.scene} pool of {config.pool_size}, seed {config.seed})")
-        d = pool.features.shape[1]
-        for q in record.queries:
-            if len(q.features_a) != d or max(q.pair) >= pool.size:
-                raise SessionError(f"{path}: question {q.number} does not fit the pool")
-        return cls(path, config, record, pool, read_only=read_only)
+            record = store.load(path)
+            if record.scene not in scenes.names():
+                raise SessionError(f"{path}: unknown scene {record.scene!r}")
+            try:
+                config = SessionConfig.from_json(record.config)
+            except SessionError as exc:
+                raise SessionError(f"{path}: {exc}") from None
+            d = scenes.load(config.scene).d
+            if store.dimension(record) != d:
+                raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
+                                   f"the {config.scene} scene has {d}")
+            # Everything the file says is checked; only now is the pool loaded (or built).
+            pool = load_pool(config.scene, config.pool_size, config.seed,
+                             workers=os.cpu_count() or 1, progress=progress)
+            if pool.fingerprint != record.pool.get("fingerprint"):
+                raise SessionError(f"{path}: made with a different pool (its trajectories are not "
+                                   f"this machine's {config.scene} pool of {config.pool_size}, "
+                                   f"seed {config.seed})")
+            session = cls(path, config, record, pool, read_only=read_only, lock=lock)
+        except BaseException:
+            if lock is not None:
+                lock.release()
+            raise
+        if lock is not None:
+            store.remove_stale_temporaries(path)
+        return session
+
+    def close(self) -> bool:
+        """End this process's hold on the file: unlock it, and delete it if nothing was recorded.
+
+        A session this object created that has no answer, no data and no end is removed, so
+        starting easyq and quitting leaves no empty file behind (docs/sessions.md).
+
+        Returns:
+            True if the empty file was deleted.
+        """
+        with self._lock:
+            if self._closed:
+                return False
+            self._closed = True
+            deleted = False
+            if (self._created and not self.read_only and not self.records
+                    and not self.record.meta and self.record.finished is None):
+                try:
+                    self.path.unlink()
+                    deleted = True
+                except OSError:
+                    pass
+            if self._file_lock is not None:
+                self._finalizer.detach()
+                self._file_lock.release()
+            return deleted
 
     def _restore(self) -> None:
         """Rebuild the posteriors and the generator from the record."""
@@ -404,7 +483,7 @@ class LoopSession:
             )
             self.records.append(record)
             try:
-                store.save(self.record, self.path)
+                store.append(self.record, self.path, store.answer_line(record))
             except BaseException:
                 self.records.pop()
                 raise
@@ -419,15 +498,27 @@ class LoopSession:
             if not self.records:
                 raise EasyqError("no answered question to annotate")
             last = self.records[-1]
+            line = store.extra_line(last.number, extra)
             self.records[-1] = replace(last, extra={**last.extra, **extra})
-            store.save(self.record, self.path)
+            try:
+                store.append(self.record, self.path, line)
+            except BaseException:
+                self.records[-1] = last
+                raise
 
     def set_meta(self, **meta: Any) -> None:
         """Store session-level data (participant, feature ranking, final rating); saves."""
         with self._lock:
             self._writable()
+            line = store.meta_line(meta)
+            before = dict(self.record.meta)
             self.record.meta.update(meta)
-            store.save(self.record, self.path)
+            try:
+                store.append(self.record, self.path, line)
+            except BaseException:
+                self.record.meta.clear()
+                self.record.meta.update(before)
+                raise
 
     def undo(self) -> QueryRecord | None:
         """Take back the last answer; the same question is asked again. Saves."""
@@ -438,7 +529,7 @@ class LoopSession:
             removed = self.records.pop()
             finished, self.record.finished = self.record.finished, None
             try:
-                store.save(self.record, self.path)
+                store.append(self.record, self.path, store.undo_line(removed.number))
             except BaseException:
                 self.records.append(removed)
                 self.record.finished = finished
@@ -451,21 +542,33 @@ class LoopSession:
         """End the session (the person may not be asked more); saves."""
         with self._lock:
             self._writable()
-            self.record.finished = {"reason": reason, "timestamp": store.now(),
-                                    "questions": len(self.records)}
-            store.save(self.record, self.path)
+            finished = {"reason": str(reason), "timestamp": store.now(),
+                        "questions": len(self.records)}
+            line = store.finish_line(finished)
+            before, self.record.finished = self.record.finished, finished
+            try:
+                store.append(self.record, self.path, line)
+            except BaseException:
+                self.record.finished = before
+                raise
             self._question = None
 
     def resume_asking(self) -> None:
         """Reopen a finished session so the person can keep going; saves."""
         with self._lock:
             self._writable()
-            self.record.finished = None
-            store.save(self.record, self.path)
+            before, self.record.finished = self.record.finished, None
+            try:
+                store.append(self.record, self.path, store.finish_line(None))
+            except BaseException:
+                self.record.finished = before
+                raise
 
     def _writable(self) -> None:
         if self.read_only:
             raise EasyqError(f"{self.path}: opened read-only")
+        if self._closed:
+            raise EasyqError(f"{self.path}: closed")
 
     # ---- what the robot believes --------------------------------------------------------
 
@@ -501,6 +604,43 @@ class LoopSession:
             if index not in self._rollouts:
                 self._rollouts[index] = self.scene.rollout(self.pool.controls[index])
             return self._rollouts[index]
+
+
+def _check_folder(path: Path) -> None:
+    """Make sure a new session file can go in its folder (which must exist), before anything
+    is built; whether it can be written is found by `store.SessionLock.acquire`.
+
+    Raises:
+        EasyqError: one line: the folder is missing or is not a folder.
+    """
+    folder = path.parent
+    if not folder.exists():
+        raise EasyqError(f"{path}: the folder {folder} does not exist")
+    if not folder.is_dir():
+        raise EasyqError(f"{path}: {folder} is not a folder")
+
+
+def _claim(folder: Path, stem: str) -> tuple[Path, store.SessionLock]:
+    """A free name `<stem>.json` (or `<stem>-2.json`, ...) in `folder`, locked for this process.
+
+    A name is taken if its file exists or another easyq holds its lock (it is starting a session
+    there right now); the file itself is created exclusively later (`store.create`).
+    """
+    for n in range(1, 10_000):
+        path = folder / (f"{stem}.json" if n == 1 else f"{stem}-{n}.json")
+        if path.exists() or path.is_symlink():
+            continue
+        if n == 1:
+            _check_folder(path)
+        try:
+            lock = store.SessionLock.acquire(path)
+        except store.SessionBusy:
+            continue
+        if lock.count > 1 or path.exists():  # this process holds it, or it appeared meanwhile
+            lock.release()
+            continue
+        return path, lock
+    raise EasyqError(f"{folder}: no free session name for {stem}")
 
 
 def _session_rng(seed: int) -> np.random.Generator:

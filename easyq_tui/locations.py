@@ -30,7 +30,21 @@ def cache_dir() -> Path:
 
 
 def sessions_dir() -> Path:
-    """Where new sessions are saved by default: `$EASYQ_SESSIONS_DIR`, else `./sessions`."""
-    path = Path(os.environ.get("EASYQ_SESSIONS_DIR", "sessions"))
-    path.mkdir(parents=True, exist_ok=True)
+    """Where new sessions are saved by default: `$EASYQ_SESSIONS_DIR`, else `./sessions`.
+
+    Raises:
+        EasyqError: the folder is missing and cannot be created (one line).
+    """
+    from easyq_tui.errors import EasyqError
+
+    override = os.environ.get("EASYQ_SESSIONS_DIR")
+    path = Path(override or "sessions")
+    where = "EASYQ_SESSIONS_DIR" if override else "the sessions folder"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise EasyqError(f"cannot create {where} {path} "
+                         f"({exc.strerror or exc.__class__.__name__})") from None
+    if not path.is_dir():
+        raise EasyqError(f"{where} {path} is not a folder")
     return path

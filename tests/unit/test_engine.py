@@ -126,13 +126,13 @@ def test_read_only_session_refuses_answers(tmp_path: Path) -> None:
     [
         (lambda d: d["pool"].update(fingerprint="0" * 64), "different pool"),
         (lambda d: (d.update(scene="nosuch"), d["config"].update(scene="nosuch")), "unknown scene"),
-        (lambda d: d["config"].update(method="x"), "unknown config fields"),
+        (lambda d: d["config"].update(method="x"), "unknown field `method`"),
     ],
 )
 def test_foreign_sessions_are_refused_untouched(tmp_path: Path, mutate, message: str) -> None:
     run = LoopSession.create(SessionConfig(**SMALL), tmp_path / "s.json")
     run.answer("B")
-    doc = json.loads(run.path.read_text())
+    doc = store.load(run.path).to_json()  # the version-1 layout, which easyq reads too
     mutate(doc)
     run.path.write_text(json.dumps(doc))
     before = run.path.read_bytes()
