@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from easyq_tui import numerics
 from easyq_tui.choice_model import log_probs_strict, log_probs_weak
 from easyq_tui.errors import EasyqError
 
@@ -286,6 +287,7 @@ def best_pair(
     Raises:
         EasyqError: unknown method, a pool of fewer than 2, or every pair excluded.
     """
+    numerics.check_inputs(features, samples, delta, beta)  # NaN in, j = -1 out, otherwise
     objective(method)
     w = _w(samples)
     f = _check_pool(features, w)

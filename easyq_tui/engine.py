@@ -212,12 +212,14 @@ class LoopSession:
 
     @classmethod
     def create(cls, config: SessionConfig, path: Path | str | None = None, *,
-               progress: Progress | None = None) -> LoopSession:
+               progress: Progress | None = None,
+               before_pool: Callable[[SessionConfig], None] | None = None) -> LoopSession:
         """Start a new session and write its file (never over an existing one).
 
         With no `path` the file is `sessions/<date>-<time>-<scene>.json`, or `...-2.json`,
         `...-3.json` when that name is taken (even by a session started the same second).
-        The folder is checked (created if needed, and written to) before the pool is built.
+        The folder is checked (and locked) before the pool is built; `before_pool(config)` is
+        called just before that (e.g. to refuse a pool too large to ask from).
 
         Raises:
             EasyqError: the file exists, its folder cannot be written, or it is open in another
@@ -240,6 +242,8 @@ class LoopSession:
             if path.exists() or path.is_symlink():
                 raise EasyqError(f"{path}: already exists (resume it with --session, or choose "
                                  "another path)")
+            if before_pool is not None:
+                before_pool(config)
             pool = load_pool(config.scene, config.pool_size, config.seed,
                              workers=os.cpu_count() or 1, progress=progress)
             rng = _session_rng(config.seed)
@@ -268,11 +272,14 @@ class LoopSession:
 
     @classmethod
     def open(cls, path: Path | str, *, progress: Progress | None = None,
-             read_only: bool = False) -> LoopSession:
+             read_only: bool = False,
+             before_pool: Callable[[SessionConfig], None] | None = None) -> LoopSession:
         """Resume (or, read-only, replay) a session from its file.
 
         Resuming locks the file for this process (see `store.SessionLock`) and removes the
-        temporary files a kill during a save left beside it; replay reads only.
+        temporary files a kill during a save left beside it; replay reads only. The whole file
+        is checked before anything is built; `before_pool(config)` is called just before the
+        pool is loaded or built.
 
         Raises:
             SessionError: the file is corrupt, truncated, of a newer schema, from an unknown scene,
@@ -297,6 +304,8 @@ class LoopSession:
                 raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
                                    f"the {config.scene} scene has {d}")
             # Everything the file says is checked; only now is the pool loaded (or built).
+            if before_pool is not None:
+                before_pool(config)
             pool = load_pool(config.scene, config.pool_size, config.seed,
                              workers=os.cpu_count() or 1, progress=progress)
             if pool.fingerprint != record.pool.get("fingerprint"):

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from easyq_tui import numerics
 from easyq_tui.errors import EasyqError
 
 
@@ -107,6 +108,9 @@ def prior_samples(d: int, rng: np.random.Generator, config: SamplerConfig = Samp
     Returns:
         Samples with w (M, d).
     """
+    if d < 1:
+        raise EasyqError(f"the prior needs d >= 1 features, got {d}")
+    _check_config(config)
     theta = _draw_prior(config.n_samples, d, rng, learn_delta, learn_beta, config)
     return _unpack(theta, d, learn_delta, learn_beta, float("nan"))
 
@@ -162,7 +166,22 @@ def _param(value: float | str, name: str) -> tuple[bool, float]:
         if value != "learn":
             raise EasyqError(f"{name} must be a number or 'learn', not {value!r}")
         return True, 0.0
-    return False, float(value)
+    try:
+        return False, float(value)
+    except (TypeError, ValueError):
+        raise EasyqError(f"{name} must be a number or 'learn', not {value!r}") from None
+
+
+def _check_config(config: SamplerConfig) -> None:
+    """The sampler settings: positive counts, finite prior ranges."""
+    counts = (config.n_samples, config.burn_in, config.steps, config.adapt_every,
+              config.init_factor, config.warm_steps)
+    if config.n_samples < 1 or config.adapt_every < 1 or config.init_factor < 1 or min(counts) < 0:
+        raise EasyqError(f"sampler counts must be positive, got {config}")
+    ranges = (config.delta_max, config.beta_min, config.beta_max)
+    if not (np.all(np.isfinite(ranges)) and 0 < config.delta_max
+            and 0 < config.beta_min < config.beta_max):
+        raise EasyqError("the prior ranges need 0 < delta_max and 0 < beta_min < beta_max, finite")
 
 
 def sample_posterior(
@@ -202,12 +221,19 @@ def sample_posterior(
     answers = np.ascontiguousarray(answers, dtype=np.int64)
     weak = np.ascontiguousarray(weak, dtype=np.bool_)
     _check(psi, answers, weak)
+    numerics.check_finite(psi, "psi")
     learn_delta, delta0 = _param(delta, "delta")
     learn_beta, beta0 = _param(beta, "beta")
-    if not learn_delta and delta0 < 0:
-        raise EasyqError("delta must be >= 0")
-    if not learn_beta and beta0 <= 0:
-        raise EasyqError("beta must be > 0")
+    if not learn_delta:
+        numerics.check_delta(delta0)
+        if delta0 == 0 and np.any(answers == 2):
+            raise EasyqError("an 'equal' answer has probability 0 at delta = 0: About Equal "
+                             "needs delta > 0 (or delta='learn')")
+    if not learn_beta:
+        numerics.check_beta(beta0)
+    _check_config(config)
+    if init is not None:
+        numerics.check_finite(init.w, "init.w")
     d = psi.shape[1]
     m = config.n_samples
     if len(psi) == 0:

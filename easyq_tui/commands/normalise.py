@@ -16,9 +16,13 @@ NORM_SEED = 20191  # fixed: the divisors are a property of the scene, not of a r
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--scene, --n, --workers."""
+    from easyq_tui import options
+
     parser.add_argument("--scene", required=True, help="lds, driver, tosser or fetch")
-    parser.add_argument("--n", type=int, default=10000, help="random rollouts (default 10000)")
-    parser.add_argument("--workers", type=int, default=1, help="worker threads (default 1)")
+    parser.add_argument("--n", type=options.positive(10_000_000, "a number of rollouts"),
+                        default=10000, help="random rollouts (default 10000)")
+    parser.add_argument("--workers", type=options.positive(1024, "a number of threads"), default=1,
+                        help="worker threads (default 1)")
 
 
 @contextlib.contextmanager

@@ -9,16 +9,20 @@ HELP = "build or reload a cached pool of trajectories (the pairs are the candida
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--scene, --size, --seed, --workers, --json."""
+    from easyq_tui import options
+
     parser.add_argument(
         "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
     )
     parser.add_argument(
-        "--size", type=int, default=1000, help="number of trajectories N (default 1000)"
+        "--size", type=options.pool, default=1000,
+        help=f"number of trajectories N, {options.POOL_MIN}-{options.POOL_MAX} (default 1000)"
     )
     parser.add_argument(
-        "--seed", type=int, default=0, help="seed of the random controls (default 0)"
+        "--seed", type=options.seed, default=0, help="seed of the random controls (default 0)"
     )
-    parser.add_argument("--workers", type=int, default=1, help="worker threads (default 1)")
+    parser.add_argument("--workers", type=options.positive(1024, "a number of threads"), default=1,
+                        help="worker threads (default 1)")
     parser.add_argument(
         "--json", action="store_true", help="print one JSON line instead of a table"
     )

@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Open the session read-only and show its questions one by one."""
+    """Open the session read-only (allowed while another easyq writes it) and show its questions."""
     from easyq_tui.commands.run import PoolProgress, make_viewer
     from easyq_tui.engine import LoopSession
     from easyq_tui.tui.app import make_app

@@ -13,28 +13,21 @@ HELP = "answer easy questions in the terminal; the robot learns what you want"
 METHODS = ("information", "volume", "random")
 
 
-def delta_value(text: str) -> float | str:
-    """`--delta`: a number >= 0, or "learn"."""
-    if text == "learn":
-        return "learn"
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0 or 'learn', not {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0 or 'learn', not {text!r}")
-    return value
-
-
 def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
-    """--no-viewer, --port, --host (shared with `easyq replay`)."""
+    """--no-viewer, --port, --host (shared with `easyq replay`; the same checks as `easyq view`)."""
+    from easyq_tui import options
+
     parser.add_argument("--no-viewer", action="store_true", help="no 3D view in the browser")
-    parser.add_argument("--port", type=int, default=8080, help="viewer port (default 8080; busy: next free)")
-    parser.add_argument("--host", default="127.0.0.1", help="viewer address (default 127.0.0.1, this machine only)")
+    parser.add_argument("--port", type=options.port, default=8080,
+                        help="viewer port, 0-65535 (default 8080; busy: next free; 0: any free)")
+    parser.add_argument("--host", type=options.host, default="127.0.0.1",
+                        help="viewer address (default 127.0.0.1, this machine only)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The session's configuration (new sessions only) and the viewer's address."""
+    from easyq_tui import options
+
     parser.add_argument("--scene", help="lds, driver (default), tosser or fetch")
     parser.add_argument("--session", metavar="PATH", help="resume this session file (or start it there)")
     parser.add_argument("--method", choices=METHODS, help="how questions are chosen (default information)")
@@ -43,14 +36,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="offer 'About Equal' (default)")
     kind.add_argument("--strict", dest="query_type", action="store_const", const="strict",
                       help="A or B only")
-    parser.add_argument("--delta", type=delta_value, metavar="D|learn",
-                        help="About-Equal threshold (default 1), or 'learn' it from your answers")
-    parser.add_argument("--cost", type=float, metavar="EPS", help="cost of a question in bits (default 0.1)")
+    parser.add_argument("--delta", type=options.delta, metavar="D|learn",
+                        help=f"About-Equal threshold, 0-{options.DELTA_MAX:g} (> 0 with About "
+                             "Equal; default 1), or 'learn' it from your answers")
+    parser.add_argument("--cost", type=options.cost, metavar="EPS",
+                        help=f"cost of a question in bits, 0-{options.COST_MAX:g} (default 0.1)")
     parser.add_argument("--cost-kind", choices=("constant", "interpretability"),
                         help="the cost c(Q): constant EPS (default), or EPS plus how hard the "
                              "options are to tell apart (paper Eq. 9)")
-    parser.add_argument("--pool", type=int, metavar="N", help="trajectories in the pool (default 1000)")
-    parser.add_argument("--seed", type=int, metavar="K", help="seed of the pool and the session (default 0)")
+    parser.add_argument("--pool", type=options.pool, metavar="N",
+                        help=f"trajectories in the pool, {options.POOL_MIN}-{options.POOL_MAX} "
+                             "(default 1000)")
+    parser.add_argument("--seed", type=options.seed, metavar="K",
+                        help="seed of the pool and the session (default 0)")
+    parser.add_argument("--force", action="store_true",
+                        help="start even if one question of this pool is estimated to take "
+                             "longer than 30 s")
     add_viewer_arguments(parser)
 
 
@@ -122,21 +123,32 @@ class PoolProgress:
 
 
 def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
-    """Resume `--session` if it exists, else create a new session from the flags."""
+    """Resume `--session` if it exists, else create a new session from the flags.
+
+    Everything is checked before the pool is built: the flags, the file (and its lock), the
+    folder, and how long the pool takes to ask from (`easyq_tui.estimate`, unless --force).
+    """
     from pathlib import Path
 
+    from easyq_tui import estimate
     from easyq_tui.engine import LoopSession, SessionConfig
 
+    def before_pool(config: SessionConfig) -> None:
+        estimate.check(config, force=getattr(args, "force", False))
+
     given = chosen_config(args)
-    if args.session is not None and Path(args.session).exists():
-        session = LoopSession.open(args.session, progress=progress)
-        check_conflicts(args.session, session.config, given)
-        return session
+    if args.session is not None and (Path(args.session).exists() or Path(args.session).is_symlink()):
+        def resumed(config: SessionConfig) -> None:
+            check_conflicts(args.session, config, given)  # before a pool is built for nothing
+            before_pool(config)
+
+        return LoopSession.open(args.session, progress=progress, before_pool=resumed)
     if "scene" not in given:
         from easyq_tui.scenes import DEFAULT_SCENE
 
         given["scene"] = DEFAULT_SCENE
-    return LoopSession.create(SessionConfig(**given), args.session, progress=progress)  # type: ignore[arg-type]
+    return LoopSession.create(SessionConfig(**given), args.session, progress=progress,  # type: ignore[arg-type]
+                              before_pool=before_pool)
 
 
 def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
@@ -165,9 +177,15 @@ def main(args: argparse.Namespace) -> int:
         session = open_session(args, progress)
     finally:
         progress.close()
-    viewer = make_viewer(args, session.scene)  # type: ignore[attr-defined]
-    code = make_app(session, viewer=viewer).run()
+    try:
+        viewer = make_viewer(args, session.scene)  # type: ignore[attr-defined]
+        code = make_app(session, viewer=viewer).run()
+    finally:
+        deleted = session.close()  # type: ignore[attr-defined]
     n = len(session.records)  # type: ignore[attr-defined]
+    if deleted:
+        print(f"no answers: nothing saved (the new session file {session.path} was removed)")  # type: ignore[attr-defined]
+        return 1 if code is None else int(code)
     print(f"{n} answer{'s' if n != 1 else ''} saved in {session.path}")  # type: ignore[attr-defined]
     if not session.finished:  # type: ignore[attr-defined]
         print(f"resume with: easyq run --session {session.path}")  # type: ignore[attr-defined]

@@ -11,19 +11,26 @@ EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continu
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The experiment grid, the scale and the backend."""
+    from easyq_tui import options
+
     parser.add_argument("--experiment", default="alignment", choices=EXPERIMENTS,
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, continuous")
     parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
     parser.add_argument("--methods", default="information,volume,random",
                         help="comma list of information, volume, random")
     parser.add_argument("--query-type", default="strict,weak", help="comma list of strict, weak")
-    parser.add_argument("--users", type=int, default=100, help="simulated users per condition")
-    parser.add_argument("--queries", type=int, default=30, help="questions per user")
-    parser.add_argument("--seed", type=int, default=0, help="seed of users, answers and the pool")
-    parser.add_argument("--pool", type=int, default=1000, help="pool size N")
-    parser.add_argument("--samples", type=int, default=100, help="posterior samples M")
+    parser.add_argument("--users", type=options.positive(1_000_000, "a number of users"),
+                        default=100, help="simulated users per condition")
+    parser.add_argument("--queries", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
+                        default=30, help="questions per user")
+    parser.add_argument("--seed", type=options.seed, default=0,
+                        help="seed of users, answers and the pool")
+    parser.add_argument("--pool", type=options.pool, default=1000,
+                        help=f"pool size N, {options.POOL_MIN}-{options.POOL_MAX}")
+    parser.add_argument("--samples", type=options.samples, default=100,
+                        help=f"posterior samples M, {options.SAMPLES_MIN}-{options.SAMPLES_MAX}")
     backend = parser.add_mutually_exclusive_group()
-    backend.add_argument("--workers", type=int, default=None,
+    backend.add_argument("--workers", type=options.count(1024, "a number of processes"), default=None,
                          help="local worker processes (default: the number of cores; 0 = in process)")
     backend.add_argument("--scheduler", default=None, metavar="ADDRESS",
                          help="run on a Dask distributed cluster, e.g. tcp://127.0.0.1:8786")

@@ -9,25 +9,33 @@ HELP = "user study: 15 volume-removal + 15 information-gain questions, blind, wi
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """`--scene S --participant ID [--questions 30] [--session PATH] [--no-viewer] [--port P]`."""
+    from easyq_tui import options
+
     parser.add_argument("--scene", default=None, help="lds, driver, tosser or fetch (default: driver)")
     parser.add_argument("--participant", metavar="ID", default=None,
                         help="the participant's id (needed for a new study; kept in the session)")
-    parser.add_argument("--questions", type=int, default=30, metavar="N",
+    parser.add_argument("--questions", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
+                        default=30, metavar="N",
                         help="questions in total, half per method (default: 30, as in the paper)")
     parser.add_argument("--session", metavar="PATH", default=None,
                         help="session file: resumed when it exists, created otherwise "
                              "(default: sessions/study-<scene>-<participant>-<time>.json)")
     parser.add_argument("--no-viewer", action="store_true", help="do not start the 3D viewer")
-    parser.add_argument("--port", type=int, default=8080, help="viewer port (default: 8080)")
+    parser.add_argument("--port", type=options.port, default=8080,
+                        help="viewer port, 0-65535 (default: 8080; 0: any free port)")
     parser.add_argument("--no-ranking", action="store_true",
                         help="skip the optional first step (ranking the features)")
-    parser.add_argument("--pool", type=int, default=1000, metavar="N",
+    parser.add_argument("--pool", type=options.pool, default=1000, metavar="N",
                         help="trajectories in the pool (default: 1000; every participant of a "
                              "study must use the same)")
-    parser.add_argument("--samples", type=int, default=100, metavar="M",
+    parser.add_argument("--samples", type=options.samples, default=100, metavar="M",
                         help="posterior samples per method (default: 100)")
-    parser.add_argument("--final-budget", type=int, default=400, metavar="N",
+    parser.add_argument("--final-budget", type=options.positive(100_000, "a number of simulations"),
+                        default=400, metavar="N",
                         help="simulations per method to refine the final trajectories (default: 400)")
+    parser.add_argument("--force", action="store_true",
+                        help="start even if one question of this pool is estimated to take "
+                             "longer than 30 s")
 
 
 def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, ANN201
@@ -40,13 +48,16 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
 
     import numpy as np
 
-    from easyq_tui import scenes, study
+    from easyq_tui import estimate, scenes, study
     from easyq_tui.engine import LoopSession
     from easyq_tui.errors import EasyqError
 
+    def before_pool(config) -> None:  # noqa: ANN001
+        estimate.check(config, force=getattr(args, "force", False))
+
     path = Path(args.session) if args.session else None
     if path is not None and path.exists():
-        session = LoopSession.open(path, progress=progress)
+        session = LoopSession.open(path, progress=progress, before_pool=before_pool)
         meta = study.study_meta(session)
         if session.config.mode != "study":
             raise EasyqError(f"{path}: not a study session (resume it with 'easyq run --session')")
@@ -73,7 +84,7 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
         stamp = time.strftime("%Y%m%d-%H%M%S")
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in participant)
         path = locations.sessions_dir() / f"study-{scene}-{safe}-{stamp}.json"
-    session = LoopSession.create(config, path, progress=progress)
+    session = LoopSession.create(config, path, progress=progress, before_pool=before_pool)
     study.update_meta(session, participant=participant, seed=seed, questions=args.questions)
     return session
 
@@ -103,6 +114,7 @@ def main(args: argparse.Namespace) -> int:
     finally:
         if viewer is not None:
             viewer.stop()
+        session.close()  # a study's file is kept: it holds the participant from the start
     step = "complete" if session.finished else "saved; resume with --session"
     print(f"study {step}: {session.path}")
     return 0

@@ -12,19 +12,25 @@ HELP = "browse a pool's trajectories side by side in the browser (3D viewer)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """--scene, --pool, --seed, --host, --port."""
+    """--scene, --pool, --seed, --host, --port (checked as in `easyq run`: easyq_tui.options)."""
+    from easyq_tui import options
+
     parser.add_argument(
         "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
     )
     parser.add_argument(
-        "--pool", type=int, default=1000, metavar="N", help="pool size (default 1000)"
+        "--pool", type=options.pool, default=1000, metavar="N",
+        help=f"pool size, {options.POOL_MIN}-{options.POOL_MAX} (default 1000)"
     )
-    parser.add_argument("--seed", type=int, default=0, metavar="K", help="pool seed (default 0)")
+    parser.add_argument("--seed", type=options.seed, default=0, metavar="K",
+                        help="pool seed (default 0)")
     parser.add_argument(
-        "--host", default="127.0.0.1", help="viewer address (default 127.0.0.1, this machine only)"
+        "--host", type=options.host, default="127.0.0.1",
+        help="viewer address (default 127.0.0.1, this machine only)"
     )
     parser.add_argument(
-        "--port", type=int, default=8080, help="viewer port (default 8080; 0 = any free port)"
+        "--port", type=options.port, default=8080,
+        help="viewer port, 0-65535 (default 8080; 0 = any free port)"
     )
 
 
@@ -54,8 +60,6 @@ def main(args: argparse.Namespace) -> int:
     from easyq_tui.pool import load_pool
     from easyq_tui.viewer import Viewer, host_warning
 
-    if not 0 <= args.port <= 65535:
-        raise EasyqError(f"port must be between 0 and 65535, got {args.port}")
     scene = scenes.load(args.scene)
     with progress_bar(f"pool {scene.name} N={args.pool}") as progress:
         pool = load_pool(scene, args.pool, args.seed, progress=progress)
