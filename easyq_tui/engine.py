@@ -201,7 +201,8 @@ class LoopSession:
         self._question: Question | None = None
         self._rollouts: dict[int, Any] = {}
         self._file_lock = lock
-        self._created = False
+        self._created: int | None = None
+        """The size of the file as created here (its header), while nothing was added to it."""
         self._closed = False
         if lock is not None:
             # A session object dropped without close() (tests, the bench) gives its lock back.
@@ -267,7 +268,7 @@ class LoopSession:
         except BaseException:
             lock.release()
             raise
-        session._created = True
+        session._created = record.disk.end if record.disk is not None else None
         return session
 
     @classmethod
@@ -324,8 +325,9 @@ class LoopSession:
     def close(self) -> bool:
         """End this process's hold on the file: unlock it, and delete it if nothing was recorded.
 
-        A session this object created that has no answer, no data and no end is removed, so
-        starting easyq and quitting leaves no empty file behind (docs/sessions.md).
+        A file this object created and never added to (no answer, not even one taken back, no
+        data, no end) is removed, so starting easyq and quitting leaves no empty file behind
+        (docs/sessions.md).
 
         Returns:
             True if the empty file was deleted.
@@ -335,11 +337,13 @@ class LoopSession:
                 return False
             self._closed = True
             deleted = False
-            if (self._created and not self.read_only and not self.records
-                    and not self.record.meta and self.record.finished is None):
+            disk = self.record.disk
+            if (self._created is not None and disk is not None and disk.end == self._created
+                    and not self.records):
                 try:
-                    self.path.unlink()
-                    deleted = True
+                    if self.path.stat().st_size == self._created:  # still only its header
+                        self.path.unlink()
+                        deleted = True
                 except OSError:
                     pass
             if self._file_lock is not None:

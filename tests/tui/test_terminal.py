@@ -5,7 +5,6 @@ Textual draws on stderr, so nothing is redirected; the screen is read with captu
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shlex
@@ -96,7 +95,9 @@ def easyq_command(env: dict[str, str], *args: str) -> str:
 
 
 def answers_on_disk(path: Path) -> list[str]:
-    return [q["answer"] for q in json.loads(path.read_text())["queries"]]
+    from easyq_tui import session as store
+
+    return [q.answer for q in store.load(path).queries]
 
 
 TINY_FLAGS = ("--no-viewer", "--scene", "lds", "--pool", "40", "--seed", "0")
