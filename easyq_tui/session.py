@@ -417,7 +417,7 @@ def parse(data: bytes) -> SessionRecord:
     except msgspec.ValidationError:
         raise SessionError("not an easyq session file") from None
     except (msgspec.DecodeError, RecursionError) as exc:
-        raise SessionError(f"not valid JSON, truncated or corrupt ({_short(exc)})") from None
+        raise _not_json(exc, data) from None
     if head.schema != SCHEMA:
         raise SessionError("not an easyq session file")
     version = head.version
@@ -445,9 +445,16 @@ def _decode(decoder: msgspec.json.Decoder, data: bytes, where: str) -> Any:
     except msgspec.ValidationError as exc:
         raise SessionError(f"malformed session{where} ({_short(exc)})") from None
     except (msgspec.DecodeError, RecursionError) as exc:
-        if isinstance(exc, RecursionError):
-            raise SessionError(f"malformed session{where} (nested too deeply)") from None
-        raise SessionError(f"not valid JSON{where}, truncated or corrupt ({_short(exc)})") from None
+        raise _not_json(exc, data, where) from None
+
+
+def _not_json(exc: Exception, data: bytes, where: str = "") -> SessionError:
+    if isinstance(exc, RecursionError):
+        return SessionError(f"malformed session{where} (nested too deeply)")
+    if re.search(rb"[:,\[]\s*-?(NaN|Infinity)\b", data):
+        return SessionError(f"holds NaN or Infinity{where}, which no session file can "
+                            f"(not valid JSON: {_short(exc)})")
+    return SessionError(f"not valid JSON{where}, truncated or corrupt ({_short(exc)})")
 
 
 def _short(exc: Exception) -> str:
