@@ -163,3 +163,73 @@ def test_interpretability_cost_is_charged(tmp_path: Path) -> None:
     expected = 0.05 - psi[top] + np.max(np.delete(psi, top))
     assert q.cost == pytest.approx(expected)
     assert q.stop_value >= q.info_gain - q.cost - 1e-9  # r* maximises IG - c over all pairs
+
+
+# ---- the Question's numbers against brute force (issue 15) ------------------------------------
+
+
+def _brute_probs(w: np.ndarray, psi: np.ndarray, delta: float, weak: bool) -> np.ndarray:
+    """(K,) mean over samples of P(A), P(B) (, P(equal)), straight from paper Eq. 7."""
+    x = w @ psi
+    d = delta if weak else 0.0
+    p_a = 1.0 / (1.0 + np.exp(d - x))
+    p_b = 1.0 / (1.0 + np.exp(d + x))
+    p = np.stack([p_a, p_b, 1.0 - p_a - p_b], axis=1).mean(axis=0)
+    return p if weak else p[:2] / p[:2].sum()
+
+
+def _brute_information(w: np.ndarray, psi: np.ndarray, delta: float, weak: bool) -> float:
+    """IG in bits = H(mean_w P) - mean_w H(P), for one question."""
+    x = w @ psi
+    d = delta if weak else 0.0
+    p_a = 1.0 / (1.0 + np.exp(d - x))
+    p_b = 1.0 / (1.0 + np.exp(d + x))
+    per = np.stack([p_a, p_b, 1.0 - p_a - p_b], axis=1) if weak else np.stack([p_a, p_b], axis=1)
+    h = lambda p: -np.sum(np.where(p > 0, p * np.log2(np.where(p > 0, p, 1.0)), 0.0), axis=-1)  # noqa: E731
+    return float(h(per.mean(axis=0)) - h(per).mean())
+
+
+def _brute_stop_value(run: LoopSession, learner: str, cost) -> float:
+    """max over the pairs not asked yet of IG - c(Q) (Theorem 3), by enumerating them."""
+    f = run.pool.features
+    w = run.samples[learner].w
+    asked = {tuple(sorted(q.pair)) for q in run.records}
+    best = -np.inf
+    for i in range(len(f)):
+        for j in range(i + 1, len(f)):
+            if (i, j) in asked:
+                continue
+            psi = f[i] - f[j]
+            c = float(np.asarray(cost(psi[None, :]))[0])
+            best = max(best, _brute_information(w, psi, run.config.delta, run.config.weak) - c)
+    return best
+
+
+@pytest.mark.parametrize("overrides", [
+    dict(query_type="weak", delta=0.7),
+    dict(query_type="strict"),
+    dict(query_type="weak", methods=("volume",)),
+    dict(query_type="weak", cost=0.05, cost_kind="interpretability"),
+])
+def test_question_probabilities_and_stop_value_match_brute_force(tmp_path: Path, overrides) -> None:
+    from easyq_tui.stopping import Cost
+
+    config = SessionConfig(**{**SMALL, "pool_size": 24, **overrides})
+    run = LoopSession.create(config, tmp_path / "s.json")
+    for answer in ("A", "B"):
+        run.answer(answer)
+    q = run.next_question()
+    w = run.samples[q.learner].w
+    psi = q.features_a - q.features_b
+    np.testing.assert_allclose(q.features_a, run.pool.features[q.i])
+    np.testing.assert_allclose(q.features_b, run.pool.features[q.j])
+    expected = _brute_probs(w, psi, float(config.delta), config.weak)
+    assert list(q.probs) == (["A", "B", "equal"] if config.weak else ["A", "B"])
+    np.testing.assert_allclose(list(q.probs.values()), expected, rtol=1e-9, atol=1e-12)
+    assert abs(q.probs["A"] - q.probs["B"]) > 1e-3  # a swap of A and B would show
+    assert q.info_gain == pytest.approx(_brute_information(w, psi, float(config.delta), config.weak),
+                                        abs=1e-9)
+    cost = Cost(config.cost, config.cost_kind)
+    assert q.cost == pytest.approx(float(cost(psi[None, :])[0]), abs=1e-12)
+    assert q.stop_value == pytest.approx(_brute_stop_value(run, q.learner, cost), abs=1e-9)
+    assert q.worth_asking == (q.stop_value >= 0)
