@@ -24,9 +24,10 @@ def check_delta(delta: float | np.ndarray, name: str = "delta") -> None:
     """
     d = np.asarray(delta, dtype=float)
     if not np.all(np.isfinite(d)) or np.any(d < 0) or np.any(d > DELTA_MAX):
-        bad = d[~(np.isfinite(d) & (d >= 0) & (d <= DELTA_MAX))].ravel()[:1]
+        with np.errstate(invalid="ignore"):
+            bad = d[~(np.isfinite(d) & (d >= 0) & (d <= DELTA_MAX))].ravel()
         raise EasyqError(f"{name} must be a finite number in [0, {DELTA_MAX:g}], "
-                         f"got {float(bad[0]) if bad.size else d!r:g}")
+                         f"got {float(bad[0]):g}")
 
 
 def check_beta(beta: float | np.ndarray) -> None:
