@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "measure the speed of the learning core, pools, viewer, app and simulate scaling (medians, ratios, targets)"
-SUITES = ("core", "pools", "viewer", "app", "simulate")
+HELP = ("measure the speed of the learning core, pools, viewer, app, simulate scaling and the "
+        "session file's save (medians, ratios, targets)")
+SUITES = ("core", "pools", "viewer", "app", "simulate", "sessions")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
