@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from easyq_tui import cli
+from easyq_tui import session as store
 from easyq_tui.engine import LoopSession, SessionConfig
 from tests.tui.helpers import TINY
 
@@ -19,7 +20,7 @@ def edit(field: str, value: object) -> Callable[[bytes], bytes]:
     """A change of one top-level (or dotted) field of the JSON document."""
 
     def change(raw: bytes) -> bytes:
-        doc = json.loads(raw)
+        doc = store.parse(raw).to_json()  # the version-1 layout, which easyq reads too
         *parents, leaf = field.split(".")
         node = doc
         for name in parents:
@@ -31,14 +32,16 @@ def edit(field: str, value: object) -> Callable[[bytes], bytes]:
 
 
 def unknown_scene(raw: bytes) -> bytes:
-    doc = json.loads(raw)
+    doc = store.parse(raw).to_json()
     doc["scene"] = doc["config"]["scene"] = doc["pool"]["scene"] = "moonbase"
     return json.dumps(doc).encode()
 
 
 BAD = {
     "corrupt": lambda raw: raw[:40] + b"\x00\xff not json \x00" + raw[40:],
-    "truncated": lambda raw: raw[: len(raw) // 2],
+    # cut inside the header line (a cut after it is what a kill mid-save leaves, and keeps the
+    # complete answers: tests/tui/test_fuzz_sessions.py)
+    "truncated": lambda raw: raw[: raw.index(b"\n") // 2],
     "empty": lambda raw: b"",
     "unknown scene": unknown_scene,
     "different pool": edit("pool.fingerprint", "0" * 64),
@@ -109,7 +112,8 @@ def test_flags_that_agree_with_the_session_are_accepted(answered: Path) -> None:
 def test_installed_command_reports_a_corrupt_file(answered: Path, easyq_env) -> None:
     easyq = shutil.which("easyq")
     assert easyq, "the easyq command is not installed (pip install -e .)"
-    answered.write_bytes(answered.read_bytes()[:-10])
+    raw = answered.read_bytes()
+    answered.write_bytes(raw[:100] + b"#" + raw[101:])  # a changed byte in line 1
     before = answered.read_bytes()
     done = subprocess.run([easyq, "run", "--no-viewer", "--session", str(answered)],
                           env=easyq_env, capture_output=True, text=True, timeout=120,
