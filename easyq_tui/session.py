@@ -340,7 +340,18 @@ class FinishEvent(_Event, tag="finish"):
 
 Event = AnswerEvent | UndoEvent | ExtraEvent | MetaEvent | FinishEvent
 
-_ENCODER = msgspec.json.Encoder()
+def _builtin(obj: Any) -> Any:
+    """numpy scalars and arrays as the Python values they hold (json.dumps took str subclasses)."""
+    import numpy as np
+
+    if isinstance(obj, (np.generic, np.ndarray)):
+        return obj.tolist()
+    if isinstance(obj, str):
+        return str(obj)
+    raise NotImplementedError(f"cannot save a {type(obj).__name__} in a session file")
+
+
+_ENCODER = msgspec.json.Encoder(enc_hook=_builtin)
 _HEAD = msgspec.json.Decoder(_Head)
 _V1 = msgspec.json.Decoder(DocumentV1, strict=True)
 _HEADER = msgspec.json.Decoder(HeaderV2, strict=True)
@@ -744,6 +755,7 @@ def save(record: SessionRecord, path: Path | str) -> None:
     path = Path(path)
     record.updated = now()
     data = encode(record)
+    path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, data)
     record.disk = DiskState(end=len(data), size=len(data))
 

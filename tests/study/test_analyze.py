@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from easyq_tui import analyze
+from easyq_tui import session as store
 from easyq_tui.cli import main
 from easyq_tui.study import STUDY_METHODS, prefers_information
 from tests.study.factory import write_cohort, write_study_session
@@ -143,12 +144,12 @@ def test_bad_files_get_one_line_errors(tmp_path: Path, capsys) -> None:
     foreign.write_text(json.dumps({"hello": 1}))
     _one_line_error(*_results(capsys, str(foreign))[::2], "foreign.json", "not an easyq session")
     broken = tmp_path / "broken.json"
-    doc = json.loads(good.read_text())
+    doc = store.load(good).to_json()  # the version-1 layout, which easyq reads too
     doc["queries"][0]["extra"]["easy"] = 9
     broken.write_text(json.dumps(doc))
     _one_line_error(*_results(capsys, str(broken))[::2], "broken.json", "easiness 9")
     run = tmp_path / "run.json"
-    doc = json.loads(good.read_text())
+    doc = store.load(good).to_json()
     doc["config"]["mode"] = "run"
     run.write_text(json.dumps(doc))
     _one_line_error(*_results(capsys, str(run))[::2], "run.json", "not a study session")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import html
-import json
 import re
 import time
 from collections import Counter
@@ -113,8 +112,8 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
     assert study.DISTINGUISH_ITEM.lower()[:40] in seen[2]
     assert "trajectory a better aligns" in final_text
 
-    doc = json.loads(path.read_text())
     record = store.load(path)
+    doc = record.to_json()
     assert [q.method for q in record.queries] == list(schedule)
     assert [q.learner for q in record.queries] == list(schedule)
     assert [(q.answer, q.extra["easy"], q.extra["distinguish"]) for q in record.queries] == [

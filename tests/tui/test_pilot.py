@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 
 from easyq_tui.engine import LoopSession
 from easyq_tui.tui.app import make_app
@@ -21,8 +20,9 @@ SIZE = (100, 30)
 
 def saved_answers(session: LoopSession) -> list[str]:
     """The answers in the session file on disk (not the object in memory)."""
-    doc = json.loads(session.path.read_text())
-    return [q["answer"] for q in doc["queries"]]
+    from easyq_tui import session as store
+
+    return [q.answer for q in store.load(session.path).queries]
 
 
 def shown_pair(pilot) -> tuple[int, int]:
