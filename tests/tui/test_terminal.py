@@ -122,6 +122,18 @@ def test_answer_and_quit_in_a_real_terminal(terminal: Terminal, easyq_env, sessi
     assert "resume with: easyq run --session" in terminal.screen()
 
 
+def test_launch_and_quit_without_answering_leaves_no_file(terminal: Terminal, easyq_env,
+                                                          sessions_dir) -> None:
+    command = easyq_command(easyq_env, "run", *TINY_FLAGS)
+    terminal.start(f"{command}; echo easyq exited $?; sleep 60")
+    terminal.wait_question(1)
+    assert len(list(sessions_dir.glob("*-lds.json"))) == 1  # the name is taken while it runs
+    terminal.keys("q")
+    terminal.wait_for(r"easyq exited 0")
+    assert "no answers: nothing saved" in terminal.screen()
+    assert list(sessions_dir.iterdir()) == []  # no file, no lock file
+
+
 def test_sigkill_loses_no_answer_and_resumes_the_same_question(
     terminal: Terminal, easyq_env, sessions_dir
 ) -> None:
@@ -139,6 +151,7 @@ def test_sigkill_loses_no_answer_and_resumes_the_same_question(
     resumed = LoopSession.open(path)
     question = resumed.next_question()
     assert (question.number, question.i, question.j) == (4, *shown)
+    resumed.close()  # it holds the file's lock: the easyq below would be refused
 
     # In the real terminal again: the same question, then a kill while it computes.
     terminal.start("exec " + easyq_command(easyq_env, "run", "--no-viewer", "--session", str(path)))
