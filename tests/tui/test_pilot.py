@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 from easyq_tui.engine import LoopSession
 from easyq_tui.tui.app import make_app
 from easyq_tui.tui.messages import AnswerGiven
