@@ -121,7 +121,7 @@ def test_cli_writes_json_figures_and_table(tmp_path):
     (["--scene", "nowhere"], "unknown scene 'nowhere'"),
     (["--methods", "information,guess"], "unknown method 'guess'"),
     (["--query-type", "loose"], "unknown query type 'loose'"),
-    (["--users", "0"], "--users must be at least 1"),
+    (["--users", "0"], "--users: expected a number of users from 1"),
 ])
 def test_cli_bad_input_is_one_line_exit_2(tmp_path, argv, message):
     proc = subprocess.run([sys.executable, "-m", "easyq_tui", "simulate", "--out", str(tmp_path),
