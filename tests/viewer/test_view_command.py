@@ -101,14 +101,18 @@ def test_view_serves_pool_pairs_switches_on_random_and_stops_on_ctrl_c(tmp_path)
     ("args", "text"),
     [
         (["--scene", "nope"], "unknown scene"),
-        (["--port", "70000"], "port must be"),
-        (["--pool", "1"], "at least 2"),
+        (["--port", "70000"], "expected a port from 0 to 65535"),
+        (["--pool", "1"], "expected a pool size from 2 to"),
     ],
 )
 def test_view_bad_arguments_are_one_line_errors(tmp_path, monkeypatch, capsys, args, text):
     from easyq_tui.cli import main
 
     monkeypatch.setenv("EASYQ_CACHE_DIR", str(tmp_path / "cache"))
-    assert main(["view", *args]) == 2
+    try:
+        code = main(["view", *args])
+    except SystemExit as exc:  # argparse refuses the flag values (easyq_tui/options.py)
+        code = exc.code
+    assert code == 2
     err = capsys.readouterr().err
     assert text in err and err.startswith("easyq view: error:") and err.count("\n") == 1
