@@ -24,8 +24,9 @@ LIMIT_SECONDS = 30.0
 """The longest first question a session starts with unless --force."""
 QUIET_PAIRS = 2_000_000
 """Pools of fewer pairs (N < ~2000) start without an estimate: a question takes < 1 s."""
-CALIBRATION_N = 700
-"""Trajectories of the timed search (244,650 pairs)."""
+CALIBRATION_N = 1500
+"""Trajectories of the timed search (1.1 million pairs, ~0.1 s: large enough that the per-call
+overhead does not inflate the per-pair cost)."""
 
 
 @dataclass(frozen=True)
