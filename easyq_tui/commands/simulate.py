@@ -11,6 +11,8 @@ EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continu
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The experiment grid, the scale and the backend."""
+    from easyq_tui import options
+
     parser.add_argument("--experiment", default="alignment", choices=EXPERIMENTS,
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
                              "continuous, pool-size (does a bigger pool learn faster?)")
@@ -18,16 +20,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--methods", default="information,volume,random",
                         help="comma list of information, volume, random")
     parser.add_argument("--query-type", default="strict,weak", help="comma list of strict, weak")
-    parser.add_argument("--users", type=int, default=100, help="simulated users per condition")
-    parser.add_argument("--queries", type=int, default=30, help="questions per user")
-    parser.add_argument("--seed", type=int, default=0, help="seed of users, answers and the pool")
+    parser.add_argument("--users", type=options.positive(1_000_000, "a number of users"),
+                        default=100, help="simulated users per condition")
+    parser.add_argument("--queries", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
+                        default=30, help="questions per user")
+    parser.add_argument("--seed", type=options.seed, default=0,
+                        help="seed of users, answers and the pool")
     parser.add_argument("--pool", default="1000", metavar="N",
-                        help="pool size N, trajectories (pool-size: a comma list, e.g. 250,1000,4000)")
-    parser.add_argument("--samples", type=int, default=100, help="posterior samples M")
+                        help=f"pool size N, {options.POOL_MIN}-{options.POOL_MAX} "
+                             "(pool-size: a comma list, e.g. 250,1000,4000)")
+    parser.add_argument("--samples", type=options.samples, default=100,
+                        help=f"posterior samples M, {options.SAMPLES_MIN}-{options.SAMPLES_MAX}")
     parser.add_argument("--delta-prior-max", type=float, default=3.0, metavar="X",
                         help="unknown-delta: the learned delta's prior is U[0, X] (default: 3)")
     backend = parser.add_mutually_exclusive_group()
-    backend.add_argument("--workers", type=int, default=None,
+    backend.add_argument("--workers", type=options.count(1024, "a number of processes"), default=None,
                          help="local worker processes (default: the number of cores; 0 = in process)")
     backend.add_argument("--scheduler", default=None, metavar="ADDRESS",
                          help="run on a Dask distributed cluster, e.g. tcp://127.0.0.1:8786")
@@ -55,6 +62,7 @@ def _pools(text: str, experiment: str) -> int | list[int]:
     """--pool: one size N, or for the pool-size experiment a comma list of sizes (in that order)."""
     import re
 
+    from easyq_tui import options
     from easyq_tui.errors import EasyqError
 
     parts = [t.strip() for t in str(text).split(",")]
@@ -65,8 +73,9 @@ def _pools(text: str, experiment: str) -> int | list[int]:
         if not re.fullmatch(r"[0-9]+", t):
             raise EasyqError(f"--pool must be a whole number of trajectories"
                              f"{' or a comma list' if experiment == 'pool-size' else ''}, got {text!r}")
-        if int(t) < 2:
-            raise EasyqError(f"--pool must be at least 2, got {int(t)}")
+        if not options.POOL_MIN <= int(t) <= options.POOL_MAX:
+            raise EasyqError(f"--pool sizes must be from {options.POOL_MIN} to {options.POOL_MAX}, "
+                             f"got {int(t)}")
         sizes.append(int(t))
     if len(set(sizes)) < len(sizes):
         raise EasyqError(f"--pool lists a size twice: {text}")

@@ -27,8 +27,9 @@ SIZE = (100, 30)
 
 def saved_answers(session: LoopSession) -> list[str]:
     """The answers in the session file on disk (not the object in memory)."""
-    doc = json.loads(session.path.read_text())
-    return [q["answer"] for q in doc["queries"]]
+    from easyq_tui import session as store
+
+    return [q.answer for q in store.load(session.path).queries]
 
 
 async def answer(pilot, *keys: str) -> None:
