@@ -811,7 +811,8 @@ def _create_excl(path: Path, data: bytes) -> None:
 def append(record: SessionRecord, path: Path | str, line: bytes) -> None:
     """Add one event line to the file and fsync it (the record already holds the change).
 
-    A version-1 file, or a record not yet written, is rewritten whole instead (`save`). A kill
+    A version-1 file, a record not yet written, or a file removed meanwhile is written whole
+    instead (`save`). A kill
     during the write leaves the earlier lines intact and this line cut short, which `load` drops.
 
     Raises:
@@ -824,7 +825,13 @@ def append(record: SessionRecord, path: Path | str, line: bytes) -> None:
     if disk is None:
         save(record, path)
         return
-    fd = os.open(path, os.O_WRONLY | os.O_CLOEXEC)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CLOEXEC)
+    except FileNotFoundError:
+        # The file was removed while the session was open: the record in memory holds every
+        # answer, so write it whole again rather than lose them.
+        save(record, path)
+        return
     try:
         if os.fstat(fd).st_size != disk.size:
             raise SessionError(f"{path}: changed on disk since it was opened (reopen it)")

@@ -74,8 +74,8 @@ def _pools(text: str, experiment: str) -> int | list[int]:
             raise EasyqError(f"--pool must be a whole number of trajectories"
                              f"{' or a comma list' if experiment == 'pool-size' else ''}, got {text!r}")
         if not options.POOL_MIN <= int(t) <= options.POOL_MAX:
-            raise EasyqError(f"--pool sizes must be from {options.POOL_MIN} to {options.POOL_MAX}, "
-                             f"got {int(t)}")
+            raise EasyqError(f"--pool: expected a pool size from {options.POOL_MIN} to "
+                             f"{options.POOL_MAX}, got {int(t)}")
         sizes.append(int(t))
     if len(set(sizes)) < len(sizes):
         raise EasyqError(f"--pool lists a size twice: {text}")

@@ -104,7 +104,7 @@ def test_the_results_json_holds_what_the_analysis_needs(two_users):
     (["--experiment", "pool-size", "--pool", "20,x"],
      "--pool must be a whole number of trajectories or a comma list, got '20,x'"),
     (["--experiment", "pool-size", "--pool", "20,,40"], "got '20,,40'"),
-    (["--experiment", "pool-size", "--pool", "1,40"], "--pool sizes must be from 2 to 200000, got 1"),
+    (["--experiment", "pool-size", "--pool", "1,40"], "--pool: expected a pool size from 2 to 200000, got 1"),
     (["--experiment", "pool-size", "--pool", "40,40"], "--pool lists a size twice: 40,40"),
     (["--pool", "20,40"], "--pool takes one size except with --experiment pool-size, got 20,40"),
     (["--experiment", "stopping", "--pool", "20,40"], "--pool takes one size except"),

@@ -74,7 +74,9 @@ def test_screenshots_show_both_options_and_follow_the_question(viewer, toy_model
 # -- the four real scenes: one viewer server per scene, shared by its tests ---------------
 SCENE_SIZE = (1400, 900)  # the window a person uses; the issue's trials were at this size
 RELOAD_SIZE = (900, 560)  # smaller: ten software-rendered loads per scene
-RELOADS = 10
+RELOADS = {"lds": 10, "fetch": 10, "driver": 3, "tosser": 3}
+"""Fresh loads per scene: ten where a blank or half-drawn page was reported (LDS, Fetch),
+three elsewhere, to keep the suite's time (each software-rendered load takes 7-17 s)."""
 DRAW_TIMEOUT = 90.0  # seconds; a load under a busy machine took up to 16 s
 
 
@@ -201,7 +203,7 @@ def tint_mask(img: np.ndarray, tint) -> np.ndarray:
 
 
 def test_each_scene_draws_on_every_fresh_page_load(scene_viewer):
-    """Issue 20: ten loads in a row, a fresh browser each time, every one drawn."""
+    """Issue 20: loads in a row (ten for LDS and Fetch), a fresh browser each time, all drawn."""
     import time
 
     from .cdp import Browser
@@ -211,7 +213,7 @@ def test_each_scene_draws_on_every_fresh_page_load(scene_viewer):
     show_question(viewer, scene)  # another test may have left the finish view on
     split = split_of(name)
     seconds = []
-    for k in range(RELOADS):
+    for k in range(RELOADS[name]):
         t0 = time.monotonic()
         browser = Browser(CHROMIUM, viewer.url, RELOAD_SIZE)
         try:
