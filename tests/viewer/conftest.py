@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import shutil
+import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,3 +90,34 @@ def viewer(toy_scene):
 CHROMIUM = shutil.which("chromium") or (
     "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None
 )
+
+
+class Answers:
+    """An answer handler that records what arrives (the TUI would save it) and on which thread."""
+
+    def __init__(self) -> None:
+        self.got: list[str] = []
+        self.threads: list[str] = []
+        self.event = threading.Event()
+
+    def __call__(self, answer: str) -> None:
+        self.got.append(answer)
+        self.threads.append(threading.current_thread().name)
+        self.event.set()
+
+    def wait(self, n: int = 1, timeout: float = 5.0) -> list[str]:
+        deadline = time.monotonic() + timeout
+        while len(self.got) < n and time.monotonic() < deadline:
+            self.event.wait(0.05)
+        return self.got
+
+
+@pytest.fixture
+def question(viewer, toy_model) -> Answers:
+    """The viewer showing a weak question; its answers are recorded."""
+    answers = Answers()
+    viewer.set_answer_handler(answers)
+    viewer.show_pair(
+        toy_rollout(toy_model, 1.0, 0.0), toy_rollout(toy_model, -0.6, 1.0), title="Q1", weak=True
+    )
+    return answers

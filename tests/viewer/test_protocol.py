@@ -10,36 +10,6 @@ from .conftest import toy_rollout
 from .fake_client import FakeClient
 
 
-class Answers:
-    def __init__(self):
-        self.got: list[str] = []
-        self.threads: list[str] = []
-        self.event = threading.Event()
-
-    def __call__(self, answer: str) -> None:
-        self.got.append(answer)
-        self.threads.append(threading.current_thread().name)
-        self.event.set()
-
-    def wait(self, n: int = 1, timeout: float = 5.0) -> list[str]:
-        import time
-
-        deadline = time.monotonic() + timeout
-        while len(self.got) < n and time.monotonic() < deadline:
-            self.event.wait(0.05)
-        return self.got
-
-
-@pytest.fixture
-def question(viewer, toy_model):
-    answers = Answers()
-    viewer.set_answer_handler(answers)
-    viewer.show_pair(
-        toy_rollout(toy_model, 1.0, 0.0), toy_rollout(toy_model, -0.6, 1.0), title="Q1", weak=True
-    )
-    return answers
-
-
 def uuid(viewer, key):
     return viewer.gui[key]._impl.uuid
 

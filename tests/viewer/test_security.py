@@ -12,7 +12,6 @@ from __future__ import annotations
 import http.client
 import logging
 import math
-import threading
 import time
 from urllib.parse import urlsplit
 
@@ -27,34 +26,6 @@ from .conftest import toy_rollout
 from .fake_client import CAMERA, FakeClient, websocket_url
 
 PROTOCOL = f"viser-v{viser.__version__}"
-
-
-class Answers:
-    """An answer handler that records what arrives (the TUI would save it)."""
-
-    def __init__(self) -> None:
-        self.got: list[str] = []
-        self.event = threading.Event()
-
-    def __call__(self, answer: str) -> None:
-        self.got.append(answer)
-        self.event.set()
-
-    def wait(self, n: int = 1, timeout: float = 5.0) -> list[str]:
-        deadline = time.monotonic() + timeout
-        while len(self.got) < n and time.monotonic() < deadline:
-            self.event.wait(0.05)
-        return self.got
-
-
-@pytest.fixture
-def question(viewer, toy_model):
-    answers = Answers()
-    viewer.set_answer_handler(answers)
-    viewer.show_pair(
-        toy_rollout(toy_model, 1.0, 0.0), toy_rollout(toy_model, -0.6, 1.0), title="Q1", weak=True
-    )
-    return answers
 
 
 def uuid(viewer, key: str) -> str:
