@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from easyq_tui import numerics
-from easyq_tui.choice_model import log_probs_strict, log_probs_weak
+from easyq_tui.choice_model import answer_log_probs, log_probs_strict
 from easyq_tui.errors import EasyqError
 
 LN2 = float(np.log(2.0))
@@ -60,10 +60,7 @@ def pair_log_probs(psi: np.ndarray, samples: np.ndarray, delta: float | np.ndarr
         (Q, M, K) log-probabilities of [A, B] (K = 2, strict) or [A, B, equal] (K = 3).
     """
     x = np.asarray(psi, dtype=float) @ _w(samples).T
-    if _is_strict(delta):
-        x = x * np.asarray(beta, dtype=float)
-        return log_probs_strict(np.stack([x, np.zeros_like(x)], axis=-1))
-    return log_probs_weak(x, delta, beta)
+    return answer_log_probs(x, not _is_strict(delta), delta, beta)
 
 
 def _entropies(logp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

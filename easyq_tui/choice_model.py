@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-ANSWERS = ("A", "B", "equal")
-A, B, EQUAL = 0, 1, 2
+from easyq_tui.vocab import Answer
+
+A, B, EQUAL = Answer.A.value, Answer.B.value, Answer.EQUAL.value
 
 
 def softplus(z: np.ndarray) -> np.ndarray:
@@ -81,6 +82,28 @@ def log_probs_weak(
     log_e = log_expm1(2.0 * d) + log_a + log_b
     log_a, log_b, log_e = np.broadcast_arrays(log_a, log_b, log_e)
     return np.stack([log_a, log_b, log_e], axis=-1)
+
+
+def answer_log_probs(
+    x: np.ndarray, weak: bool, delta: float | np.ndarray = 0.0, beta: float | np.ndarray = 1.0
+) -> np.ndarray:
+    """The answer model of a pairwise question, strict or weak: the one used to choose questions,
+    to predict the person's answer and to simulate users.
+
+    Args:
+        x: (...) reward differences R(A) - R(B).
+        weak: whether About Equal is offered.
+        delta: About-Equal threshold (used when weak), scalar or broadcastable to x.
+        beta: rationality, scalar or broadcastable to x.
+
+    Returns:
+        (..., 2) log P(A), log P(B) (strict: log softmax(beta [x, 0])) or (..., 3) with
+        log P(equal) appended (weak, Eq. 7).
+    """
+    if weak:
+        return log_probs_weak(x, delta, beta)
+    x = np.asarray(x, dtype=float) * np.asarray(beta, dtype=float)
+    return log_probs_strict(np.stack([x, np.zeros_like(x)], axis=-1))
 
 
 def log_likelihood(

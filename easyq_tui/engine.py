@@ -24,16 +24,18 @@ from typing import Any
 
 import numpy as np
 
-from easyq_tui import options
+from easyq_tui import learner, options
 from easyq_tui import session as store
 from easyq_tui.errors import EasyqError, SessionError
+from easyq_tui.learner import LearnerConfig
 from easyq_tui.session import PosteriorRecord, QueryRecord, SessionRecord
+from easyq_tui.vocab import Answer, CostKind, Method, QueryType, names, parse_delta
 
 Progress = Callable[[int, int], None]
 
-METHODS = ("information", "volume", "random")
-QUERY_TYPES = ("weak", "strict")
-COST_KINDS = ("constant", "interpretability")
+METHODS = names(Method)
+QUERY_TYPES = names(QueryType)
+COST_KINDS = names(CostKind)
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,12 @@ class SessionConfig:
     @property
     def weak(self) -> bool:
         return self.query_type == "weak"
+
+    def learner_config(self, method: str) -> LearnerConfig:
+        """The learner of `method` in this session."""
+        return LearnerConfig(method=Method(method), query_type=QueryType(self.query_type),
+                             delta=parse_delta(self.delta), cost=float(self.cost),
+                             cost_kind=CostKind(self.cost_kind), n_samples=self.n_samples)
 
     @property
     def limit(self) -> int:
@@ -248,7 +256,7 @@ class LoopSession:
             pool = load_pool(config.scene, config.pool_size, config.seed,
                              workers=os.cpu_count() or 1, progress=progress)
             rng = _session_rng(config.seed)
-            prior = {m: _to_record(_prior(pool.features.shape[1], rng, config))
+            prior = {m: _to_record(_prior(pool.features.shape[1], rng, config, m))
                      for m in config.methods}
             record = SessionRecord(
                 config=config.to_json(),
@@ -394,18 +402,9 @@ class LoopSession:
             return self.config.schedule[number - 1]
         return self.config.methods[0]
 
-    def _delta(self, learner: str) -> float | np.ndarray:
-        if not self.config.weak:
-            return 0.0
-        samples = self.samples[learner]
-        if samples.delta is not None:
-            return samples.delta
-        return float(self.config.delta)
-
-    def _cost(self) -> Any:
-        from easyq_tui.stopping import Cost
-
-        return Cost(self.config.cost, self.config.cost_kind)
+    def learner_config(self, learner: str) -> LearnerConfig:
+        """The learner that asks for method `learner` (the study has two)."""
+        return self.config.learner_config(learner)
 
     # ---- the loop -----------------------------------------------------------------------
 
@@ -419,44 +418,19 @@ class LoopSession:
             return self._question
 
     def _ask(self, number: int) -> Question:
-        from easyq_tui.acquisition import best_pair, information_gain
-
-        learner = self.learner_for(number)
-        samples = self.samples[learner]
-        delta = self._delta(learner)
-        exclude = {tuple(q.pair) for q in self.records}
+        name = self.learner_for(number)
+        config = self.learner_config(name)
         features = self.pool.features
-        i, j, value = best_pair(features, samples.w, delta, method=learner, exclude=exclude,
-                                rng=self.rng)
-        a, b = features[i], features[j]
-        psi = (a - b)[None, :]
-        info = float(information_gain(psi, samples.w, delta)[0])
-        cost_fn = self._cost()
-        cost = float(np.asarray(cost_fn(psi))[0])
-        if learner == "information" and self.config.cost_kind == "constant":
-            stop_value = value - cost  # the chosen pair already maximises IG - epsilon
-        else:
-            stop_value = best_pair(features, samples.w, delta, method="information",
-                                   exclude=exclude, cost=cost_fn)[2]
+        q = learner.choose(self.samples[name], features, config,
+                           {tuple(r.pair) for r in self.records}, self.rng)
+        stop_value = float("nan") if q.stop_value is None else q.stop_value
         return Question(
-            number=number, learner=learner, method=learner, i=int(i), j=int(j),
-            features_a=a.copy(), features_b=b.copy(), weak=self.config.weak,
-            info_gain=info, value=float(value),
-            probs=self._predict(samples, a - b, delta), cost=cost,
-            stop_value=float(stop_value), worth_asking=bool(stop_value >= 0),
+            number=number, learner=name, method=name, i=q.i, j=q.j,
+            features_a=features[q.i].copy(), features_b=features[q.j].copy(),
+            weak=self.config.weak, info_gain=q.info_gain, value=q.value,
+            probs={a.word: float(p) for a, p in zip(q.answers, q.probs, strict=True)},
+            cost=q.cost, stop_value=stop_value, worth_asking=q.worth_asking,
         )
-
-    def _predict(self, samples: Any, psi: np.ndarray, delta: float | np.ndarray) -> dict[str, float]:
-        from easyq_tui.choice_model import log_probs_weak
-
-        x = samples.w @ psi
-        if samples.beta is not None:
-            x = x * samples.beta
-        p = np.exp(log_probs_weak(x, delta)).mean(axis=0)
-        probs = {"A": float(p[0]), "B": float(p[1])}
-        if self.config.weak:
-            probs["equal"] = float(p[2])
-        return probs
 
     def answer(self, answer: str, seconds: float = 0.0) -> QueryRecord:
         """Record the answer to the current question, update its learner's posterior, save.
@@ -464,7 +438,6 @@ class LoopSession:
         Raises:
             EasyqError: no question is open, or the answer is not one it offers.
         """
-        from easyq_tui.posterior import SamplerConfig, sample_posterior
 
         with self._lock:
             self._writable()
@@ -473,20 +446,17 @@ class LoopSession:
                 raise EasyqError("no question is open")
             if answer not in question.answers:
                 raise EasyqError(f"answer must be one of {', '.join(question.answers)}")
-            learner = question.learner
-            mine = [q for q in self.records if q.learner == learner]
-            psi = np.array([np.subtract(q.features_a, q.features_b) for q in mine]
-                           + [question.features_a - question.features_b])
-            codes = np.array([store.ANSWERS.index(q.answer) for q in mine]
-                             + [store.ANSWERS.index(answer)])
-            weak = np.array([q.weak for q in mine] + [question.weak])
-            samples = sample_posterior(
-                psi, codes, weak, self.rng,
-                delta=self.config.delta if self.config.delta == "learn" else float(self.config.delta),
-                config=SamplerConfig(n_samples=self.config.n_samples),
-            )
+            name = question.learner
+            mine = [q for q in self.records if q.learner == name]
+            d = len(question.features_a)
+            history = learner.History.of(
+                [np.subtract(q.features_a, q.features_b) for q in mine]
+                + [question.features_a - question.features_b],
+                [Answer.from_word(q.answer) for q in mine] + [Answer.from_word(answer)],
+                [q.weak for q in mine] + [question.weak], d)
+            samples = learner.update(history, self.learner_config(name), self.rng)
             record = QueryRecord(
-                number=question.number, learner=learner, method=question.method,
+                number=question.number, learner=name, method=question.method,
                 pair=(question.i, question.j),
                 features_a=question.features_a.tolist(), features_b=question.features_b.tolist(),
                 weak=question.weak, info_gain=question.info_gain, value=question.value,
@@ -500,7 +470,7 @@ class LoopSession:
             except BaseException:
                 self.records.pop()
                 raise
-            self.samples[learner] = samples
+            self.samples[name] = samples
             self._question = None
             return record
 
@@ -661,15 +631,8 @@ def _session_rng(seed: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0xEA5E])))
 
 
-def _prior(d: int, rng: np.random.Generator, config: SessionConfig) -> Any:
-    from easyq_tui.posterior import SamplerConfig, sample_posterior
-
-    # The posterior of no answers is the prior, with delta sampled too when it is learned.
-    return sample_posterior(
-        np.zeros((0, d)), np.zeros(0, dtype=int), np.zeros(0, dtype=bool), rng,
-        delta=config.delta if config.delta == "learn" else float(config.delta),
-        config=SamplerConfig(n_samples=config.n_samples),
-    )
+def _prior(d: int, rng: np.random.Generator, config: SessionConfig, method: str) -> Any:
+    return learner.prior(d, config.learner_config(method), rng)
 
 
 def _to_record(samples: Any) -> PosteriorRecord:

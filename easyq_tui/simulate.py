@@ -27,8 +27,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from easyq_tui import learner
 from easyq_tui import users as users_mod
 from easyq_tui.atomic import write_atomic
+from easyq_tui.vocab import CostKind, Delta, Known, Learned, Method, QueryType
 
 EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous", "pool-size")
 QUERY_TYPES = ("strict", "weak")
@@ -133,13 +135,19 @@ def _r(x: float) -> float:
     return round(float(x), 6)
 
 
-def _model_delta(spec: RunSpec, user: users_mod.SimulatedUser) -> float | str:
-    """The delta the learner assumes: 0 for strict questions, 1 (paper), the true one, or learned."""
+def learner_config(spec: RunSpec, user: users_mod.SimulatedUser) -> learner.LearnerConfig:
+    """The learner of a run. Its delta: 0 for strict questions, 1 (the paper's), the user's
+    true one, or learned; the stopping experiment's cost is c(Q) with epsilon = 0 (epsilon
+    shifts every value equally)."""
     if spec.query_type == "strict":
-        return 0.0
-    if spec.experiment == "unknown-delta":
-        return "learn" if spec.variant == "learn" else user.delta
-    return 1.0
+        delta: Delta = Known(0.0)
+    elif spec.experiment == "unknown-delta":
+        delta = Learned(spec.delta_prior_max) if spec.variant == "learn" else Known(user.delta)
+    else:
+        delta = Known(1.0)
+    kind = CostKind(spec.variant) if spec.experiment == "stopping" else CostKind.CONSTANT
+    return learner.LearnerConfig(method=Method(spec.method), query_type=QueryType(spec.query_type),
+                                 delta=delta, cost=0.0, cost_kind=kind, n_samples=spec.n_samples)
 
 
 def run_series(spec: RunSpec) -> tuple[str, ...]:
@@ -187,7 +195,7 @@ def run_one(spec: RunSpec) -> dict:
     """
     import time
 
-    from easyq_tui import acquisition, metrics, posterior
+    from easyq_tui import acquisition, metrics
 
     if spec.experiment == "continuous":
         scene = cached_scene(spec.scene)
@@ -206,65 +214,52 @@ def run_one(spec: RunSpec) -> dict:
                         spec.method, spec.query_type, variant)
     timed = spec.experiment == "pool-size"
     weak = spec.query_type == "weak"
-    delta = _model_delta(spec, user)
-    config = posterior.SamplerConfig(n_samples=spec.n_samples, delta_max=spec.delta_prior_max)
-    if delta == "learn":
-        samples = posterior.prior_samples(d, rng, config, learn_delta=True)
-    else:
-        samples = posterior.prior_samples(d, rng, config)
-    cost = None
-    if spec.experiment == "stopping":
-        from easyq_tui.stopping import Cost
+    config = learner_config(spec, user)
+    samples = learner.prior(d, config, rng)
+    stopping = spec.experiment == "stopping"
 
-        cost = Cost(epsilon=0.0, kind=spec.variant)  # epsilon shifts every value equally
-
-    psis: list[np.ndarray] = []
-    answers: list[int] = []
-    weaks: list[bool] = []
+    history = learner.History.empty(d)
     asked: list[tuple[int, int]] = []
     rec: dict = {k: [] for k in run_series(spec)}
     prior_alignment = metrics.alignment(user.w, samples.w)
     if timed:
         # compile numba's kernels first (tens of seconds), so question 1's time is a question's
-        _warm_up(features, samples, delta, spec.method, weak, config)
+        _warm_up(features, samples, config)
     for _ in range(spec.queries):
         t0 = time.perf_counter()
-        q_delta = samples.delta if delta == "learn" else delta
         if features is None:
-            ua, ub, value = continuous_query(cached_scene(spec.scene), samples.w, q_delta,
-                                             spec.method, rng,
+            ua, ub, value = continuous_query(cached_scene(spec.scene), samples.w,
+                                             config.model_delta(samples), spec.method, rng,
                                              **CONTINUOUS_BUDGET.get(spec.scene, {}))
             fa, fb = cached_scene(spec.scene).features(np.stack([ua, ub]))
             psi = fa - fb
             rec["pair"].append([[_r(v) for v in ua], [_r(v) for v in ub]])
+            gain = float(acquisition.information_gain(psi[None, :], samples.w,
+                                                      config.model_delta(samples))[0])
         else:
-            i, j, value = acquisition.best_pair(features, samples.w, q_delta, method=spec.method,
-                                                exclude=tuple(asked), cost=cost, rng=rng)
+            q = learner.choose(samples, features, config, asked, rng, stop_value=stopping)
             if timed:
                 rec["search_seconds"].append(_r(time.perf_counter() - t0))
-            asked.append((i, j))
-            psi = features[i] - features[j]
-            rec["pair"].append([int(i), int(j)])
-        gain = float(acquisition.information_gain(psi[None, :], samples.w, q_delta)[0])
+            asked.append((q.i, q.j))
+            psi, gain = q.psi, q.info_gain
+            # the stopping experiment's value is r* (epsilon = 0: IG - the cost's shape)
+            value = q.stop_value if stopping else q.value
+            rec["pair"].append([q.i, q.j])
+            if stopping:
+                rec["stop_value"].append(_r(q.stop_value))
+                rec["cost"].append(_r(q.cost))
         ans = users_mod.answer(user, psi, weak, answer_rng)
         rec["answer"].append(ans)
         rec["wrong"].append(int(metrics.is_wrong(user.w, psi, ans)))
         rec["about_equal"].append(int(ans == users_mod.EQUAL))
         rec["info_gain"].append(_r(gain))
         rec["value"].append(_r(value))
-        if cost is not None:
-            rec["stop_value"].append(_r(value))
-            rec["cost"].append(_r(cost(psi[None, :])[0]))
         if not (spec.variant == "discard" and ans == users_mod.EQUAL):
-            psis.append(psi)
-            answers.append(ans)
-            weaks.append(weak)
-        if psis:
-            samples = posterior.sample_posterior(
-                np.asarray(psis), np.asarray(answers, dtype=np.int64), np.asarray(weaks), rng,
-                delta=delta, config=config)
+            history = history.with_answer(psi, ans, weak)
+        if len(history):
+            samples = learner.update(history, config, rng)
         rec["alignment"].append(_r(metrics.alignment(user.w, samples.w)))
-        if delta == "learn":
+        if config.learns_delta:
             rec["delta_mean"].append(_r(np.mean(samples.delta)))
         if timed:
             rec["seconds"].append(_r(time.perf_counter() - t0))
@@ -275,15 +270,12 @@ def run_one(spec: RunSpec) -> dict:
     return out
 
 
-def _warm_up(features: np.ndarray, samples, delta, method: str, weak: bool, config) -> None:
+def _warm_up(features: np.ndarray, samples, config: learner.LearnerConfig) -> None:
     """One search on 4 trajectories and one posterior update, on a private generator."""
-    from easyq_tui import acquisition, posterior
-
     rng = np.random.default_rng(0)
-    acquisition.best_pair(features[:4], samples.w, delta, method=method, rng=rng)
+    learner.choose(samples, features[:4], config, (), rng, stop_value=False)
     psi = features[:1] - features[1:2]
-    posterior.sample_posterior(psi, np.zeros(1, dtype=np.int64), np.array([weak]), rng,
-                               delta=delta, config=config)
+    learner.update(learner.History.of(psi, [0], [config.weak], psi.shape[1]), config, rng)
 
 
 # --- continuous query optimisation (appendix: no query-space discretisation) ----------------

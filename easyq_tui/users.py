@@ -14,7 +14,7 @@ import numpy as np
 
 from easyq_tui import choice_model
 
-A, B, EQUAL = 0, 1, 2
+A, B, EQUAL = choice_model.A, choice_model.B, choice_model.EQUAL
 
 
 @dataclass(frozen=True)
@@ -73,10 +73,7 @@ def answer_probs(user: SimulatedUser, psi: np.ndarray, weak: bool) -> np.ndarray
         (2,) probabilities of [A, B] for a strict query, (3,) of [A, B, equal] for a weak one.
     """
     x = float(np.dot(user.w, psi))
-    if weak:
-        logp = choice_model.log_probs_weak(np.asarray(x), user.delta)
-    else:
-        logp = choice_model.log_probs_strict(np.array([x, 0.0]))
+    logp = choice_model.answer_log_probs(np.asarray(x), weak, user.delta)
     p = np.exp(np.asarray(logp, dtype=float))
     return p / p.sum()
 

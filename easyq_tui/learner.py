@@ -1,0 +1,262 @@
+"""The learner: choose the next question, and update the posterior from the answers.
+
+The one question loop of easyq. `easyq run` and the study (through `engine.LoopSession`),
+`easyq simulate` (a simulated user answering) and the Python API all call these functions, so
+what users are asked is what the published simulations measured. Pure functions over numpy
+arrays and `posterior.Samples`; the only state is what the caller passes in (the samples, the
+asked pairs and the random generator), so a session file that stores those replays exactly.
+
+- `prior(d, config, rng)`: M samples of the prior (w uniform in the unit ball; delta too when
+  it is learned).
+- `choose(samples, features, config, asked, rng)`: paper Eq. 8, the unasked pair maximising the
+  method's objective minus the cost c(Q) (for information gain; the other methods ignore the
+  cost), with the stop value r* = max_Q [IG(Q) - c(Q)] of Theorem 3 and the predicted answer
+  probabilities. For information gain r* comes from the same search.
+- `update(history, config, rng)`: posterior samples given every answer so far.
+- `predict(samples, psi, config)`: P(answer) under the posterior, by the one answer model
+  `choice_model.answer_log_probs`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Collection
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from easyq_tui import acquisition, posterior
+from easyq_tui.choice_model import answer_log_probs
+from easyq_tui.errors import EasyqError
+from easyq_tui.posterior import SamplerConfig, Samples
+from easyq_tui.stopping import Cost
+from easyq_tui.vocab import (
+    DEFAULT_COST,
+    DEFAULT_DELTA_PRIOR_MAX,
+    DEFAULT_SAMPLES,
+    Answer,
+    CostKind,
+    Delta,
+    Known,
+    Learned,
+    Method,
+    QueryType,
+    answers_of,
+)
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """How one learner asks and learns.
+
+    Attributes:
+        method: the acquisition function.
+        query_type: weak (About Equal offered) or strict.
+        delta: the About-Equal threshold, known or learned (unused by strict questions).
+        cost: epsilon of c(Q), bits.
+        cost_kind: constant or interpretability (Eq. 9).
+        n_samples: M, posterior samples.
+    """
+
+    method: Method = Method.INFORMATION
+    query_type: QueryType = QueryType.WEAK
+    delta: Delta = field(default_factory=lambda: Known(1.0))
+    cost: float = DEFAULT_COST
+    cost_kind: CostKind = CostKind.CONSTANT
+    n_samples: int = DEFAULT_SAMPLES
+
+    def __post_init__(self) -> None:
+        # Accept the spellings too (the Python API, old callers); store the typed values.
+        object.__setattr__(self, "method", Method(self.method))
+        object.__setattr__(self, "query_type", QueryType(self.query_type))
+        object.__setattr__(self, "cost_kind", CostKind(self.cost_kind))
+        if not isinstance(self.delta, (Known, Learned)):
+            raise EasyqError(f"delta must be Known(value) or Learned(prior_max), not {self.delta!r}")
+
+    @property
+    def weak(self) -> bool:
+        return self.query_type is QueryType.WEAK
+
+    @property
+    def learns_delta(self) -> bool:
+        return isinstance(self.delta, Learned)
+
+    @property
+    def sampler(self) -> SamplerConfig:
+        prior_max = (self.delta.prior_max if isinstance(self.delta, Learned)
+                     else DEFAULT_DELTA_PRIOR_MAX)
+        return SamplerConfig(n_samples=self.n_samples, delta_max=prior_max)
+
+    @property
+    def stop_cost(self) -> Cost:
+        """c(Q) of the stopping rule."""
+        return Cost(self.cost, self.cost_kind.value)
+
+    def model_delta(self, samples: Samples) -> float | np.ndarray:
+        """The delta the answer model uses now: 0 for strict questions, the samples' own
+        (M,) thresholds when delta is learned, else the known value."""
+        if not self.weak:
+            return 0.0
+        if isinstance(self.delta, Learned):
+            if samples.delta is None:
+                raise EasyqError("delta is learned but the samples carry none")
+            return samples.delta
+        return self.delta.value
+
+
+@dataclass(frozen=True)
+class Question:
+    """The chosen pair of the pool, with what the robot expects of it.
+
+    Attributes:
+        i: pool index of option A.
+        j: pool index of option B (i < j).
+        psi: (d,) Phi(A) - Phi(B), normalised features.
+        value: the method's objective of the pair (information gain in bits, volume removal, or
+            for random the information gain), without the cost.
+        info_gain: expected information of the answer, bits (Eq. 4).
+        cost: c(Q) of the pair, bits.
+        stop_value: r* = max_Q [IG(Q) - c(Q)] over the unasked pairs (Theorem 3); None when not
+            asked for (`choose(..., stop_value=False)` with a method other than information).
+        probs: (K,) predicted P(A), P(B) (and P(equal) when weak) under the posterior.
+    """
+
+    i: int
+    j: int
+    psi: np.ndarray
+    value: float
+    info_gain: float
+    cost: float
+    stop_value: float | None
+    probs: np.ndarray
+
+    @property
+    def worth_asking(self) -> bool:
+        """r* >= 0: the best question is still worth its cost (Theorem 3)."""
+        return self.stop_value is None or self.stop_value >= 0
+
+    @property
+    def answers(self) -> tuple[Answer, ...]:
+        return answers_of(len(self.probs) == 3)
+
+
+@dataclass(frozen=True)
+class History:
+    """The answers a learner learns from.
+
+    Attributes:
+        psi: (n, d) feature differences of the questions answered.
+        answers: (n,) answer codes (`Answer`).
+        weak: (n,) whether About Equal was offered for each.
+    """
+
+    psi: np.ndarray
+    answers: np.ndarray
+    weak: np.ndarray
+
+    @classmethod
+    def empty(cls, d: int) -> History:
+        return cls(np.zeros((0, d)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool))
+
+    @classmethod
+    def of(cls, psi: Collection[np.ndarray], answers: Collection[int], weak: Collection[bool],
+           d: int) -> History:
+        if not len(psi):
+            return cls.empty(d)
+        return cls(np.asarray(list(psi), dtype=float).reshape(len(psi), d),
+                   np.asarray(list(answers), dtype=np.int64), np.asarray(list(weak), dtype=bool))
+
+    def __len__(self) -> int:
+        return len(self.answers)
+
+    def with_answer(self, psi: np.ndarray, answer: int, weak: bool) -> History:
+        return History(np.vstack([self.psi, np.asarray(psi, dtype=float)[None, :]]),
+                       np.append(self.answers, np.int64(int(answer))),
+                       np.append(self.weak, bool(weak)))
+
+
+def prior(d: int, config: LearnerConfig, rng: np.random.Generator) -> Samples:
+    """M samples of the prior: w uniform in the unit ball, delta ~ U[0, max] when learned."""
+    return posterior.prior_samples(d, rng, config.sampler, learn_delta=config.learns_delta)
+
+
+def predict(samples: Samples, psi: np.ndarray, config: LearnerConfig) -> np.ndarray:
+    """P(answer) of a question under the posterior: the samples' mean of the answer model.
+
+    Args:
+        samples: posterior samples.
+        psi: (d,) Phi(A) - Phi(B).
+        config: the learner (query type, delta).
+
+    Returns:
+        (K,) probabilities of A, B (and equal when weak), summing to 1.
+    """
+    x = np.asarray(samples.w, dtype=float) @ np.asarray(psi, dtype=float)
+    beta = 1.0 if samples.beta is None else samples.beta
+    p = np.exp(answer_log_probs(x, config.weak, config.model_delta(samples), beta)).mean(axis=0)
+    return p / p.sum()
+
+
+def choose(samples: Samples, features: np.ndarray, config: LearnerConfig,
+           asked: Collection[tuple[int, int]], rng: np.random.Generator, *,
+           stop_value: bool = True, progress: Progress | None = None) -> Question:
+    """The next question: the best unasked pair of the pool (paper Eq. 8).
+
+    Information gain asks argmax_Q [IG(Q) - c(Q)]; its r* is that pair's value, so the stop
+    value costs nothing more. Volume removal and random ignore the cost when choosing; their r*
+    (when `stop_value`) needs a second search, by information gain.
+
+    Args:
+        samples: the posterior now.
+        features: (N, d) normalised pool features.
+        config: the learner.
+        asked: pairs already asked (either order), never asked again.
+        rng: the generator (random draws of the "random" method).
+        stop_value: compute r* (Theorem 3) for every method.
+        progress: `acquisition.best_pair`'s progress(done, total) callback.
+
+    Returns:
+        The question.
+
+    Raises:
+        EasyqError: every pair has been asked.
+    """
+    features = np.asarray(features, dtype=float)
+    delta = config.model_delta(samples)
+    beta = 1.0 if samples.beta is None else samples.beta
+    cost = config.stop_cost
+    exclude = tuple(asked)
+    constant = config.cost_kind is CostKind.CONSTANT
+    if config.method is Method.INFORMATION and not constant:
+        i, j, best = acquisition.best_pair(features, samples.w, delta, method=config.method.value,
+                                           exclude=exclude, cost=cost, rng=rng, beta=beta,
+                                           progress=progress)
+    else:
+        # A constant cost does not change the argmax; leaving it out keeps the published
+        # simulations' pairs (the kernel's ties) exactly.
+        i, j, best = acquisition.best_pair(features, samples.w, delta, method=config.method.value,
+                                           exclude=exclude, rng=rng, beta=beta,
+                                           progress=progress)
+    psi = features[i] - features[j]
+    c = float(cost(psi[None, :])[0])
+    info = float(acquisition.information_gain(psi[None, :], samples.w, delta, beta)[0])
+    if config.method is Method.INFORMATION:
+        value = best if constant else best + c
+        r_star: float | None = best - c if constant else best
+    else:
+        value = best
+        r_star = None
+        if stop_value:
+            r_star = acquisition.best_pair(features, samples.w, delta, method="information",
+                                           exclude=exclude, cost=cost, beta=beta)[2]
+    return Question(i=int(i), j=int(j), psi=psi, value=float(value), info_gain=info, cost=c,
+                    stop_value=None if r_star is None else float(r_star),
+                    probs=predict(samples, psi, config))
+
+
+def update(history: History, config: LearnerConfig, rng: np.random.Generator) -> Samples:
+    """Posterior samples of w (and delta, when learned) given every answer in `history`."""
+    delta: float | str = "learn" if isinstance(config.delta, Learned) else config.delta.value
+    return posterior.sample_posterior(history.psi, history.answers, history.weak, rng,
+                                      delta=delta, config=config.sampler)
