@@ -17,133 +17,38 @@ import os
 import threading
 import weakref
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import msgspec
 import numpy as np
 
-from easyq_tui import learner, options
+from easyq_tui import learner
 from easyq_tui import session as store
 from easyq_tui.errors import EasyqError, SessionError
 from easyq_tui.learner import LearnerConfig
-from easyq_tui.session import PosteriorRecord, QueryRecord, SessionRecord
-from easyq_tui.vocab import Answer, CostKind, Method, QueryType, names, parse_delta
+from easyq_tui.posterior import Samples
+from easyq_tui.session import (
+    Finished,
+    PoolInfo,
+    Posterior,
+    QueryRecord,
+    RngState,
+    SessionConfig,
+    SessionRecord,
+)
+from easyq_tui.session.records import AnswerWord
+from easyq_tui.vocab import Answer, CostKind, Method, QueryType, answers_of, names
+
+if TYPE_CHECKING:  # pragma: no cover - types only
+    from easyq_tui.pool import Pool
+    from easyq_tui.scenes.base import Scene
 
 Progress = Callable[[int, int], None]
 
-METHODS = names(Method)
-QUERY_TYPES = names(QueryType)
-COST_KINDS = names(CostKind)
-
-
-@dataclass(frozen=True)
-class SessionConfig:
-    """What a session asks and how; stored in the session file."""
-
-    scene: str = "driver"
-    methods: tuple[str, ...] = ("information",)
-    """One learner (posterior) per method."""
-    query_type: str = "weak"
-    """"weak" offers About Equal; "strict" does not."""
-    delta: float | str = 1.0
-    """The known About-Equal threshold, or "learn" to learn it with the weights."""
-    cost: float = 0.1
-    """epsilon of the stopping cost c(Q), in bits."""
-    cost_kind: str = "constant"
-    """"constant" (c = epsilon) or "interpretability" (paper Eq. 9)."""
-    pool_size: int = 1000
-    seed: int = 0
-    n_samples: int = 100
-    schedule: tuple[str, ...] | None = None
-    """The method that asks question k (the study's blind interleaving)."""
-    max_questions: int | None = None
-    mode: str = "run"
-
-    def __post_init__(self) -> None:
-        from easyq_tui import scenes
-
-        if self.scene not in scenes.names():
-            raise EasyqError(
-                f"unknown scene {self.scene!r} (choose from {', '.join(scenes.names())})"
-            )
-        if not self.methods or len(set(self.methods)) != len(self.methods):
-            raise EasyqError("methods must be distinct and at least one")
-        for method in self.methods:
-            if method not in METHODS:
-                raise EasyqError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
-        if self.query_type not in QUERY_TYPES:
-            raise EasyqError(f"unknown query type {self.query_type!r} (choose weak or strict)")
-        if self.delta != "learn":
-            if (isinstance(self.delta, (str, bool)) or not np.isfinite(self.delta)
-                    or not 0 <= self.delta <= options.DELTA_MAX):
-                raise EasyqError(f"delta must be a number in [0, {options.DELTA_MAX:g}] or "
-                                 f"'learn', not {self.delta!r}")
-            if self.weak and self.delta == 0:
-                raise EasyqError("a session with About Equal needs delta > 0 (at delta 0 'About "
-                                 "Equal' has probability 0); use --strict for A/B questions")
-        if self.cost_kind not in COST_KINDS:
-            raise EasyqError(f"unknown cost {self.cost_kind!r} (choose constant or interpretability)")
-        if (isinstance(self.cost, (str, bool)) or not np.isfinite(self.cost)
-                or not 0 <= self.cost <= options.COST_MAX):
-            raise EasyqError(f"the cost epsilon must be a number of bits in [0, "
-                             f"{options.COST_MAX:g}], not {self.cost!r}")
-        for name, value, low, high in (
-                ("pool_size", self.pool_size, options.POOL_MIN, options.POOL_MAX),
-                ("seed", self.seed, 0, options.SEED_MAX),
-                ("n_samples", self.n_samples, options.SAMPLES_MIN, options.SAMPLES_MAX)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
-                    or not low <= value <= high:
-                raise EasyqError(f"{name} must be an integer from {low} to {high}, not {value!r}")
-        if self.schedule is not None:
-            unknown = set(self.schedule) - set(self.methods)
-            if unknown:
-                raise EasyqError(f"schedule names methods without a learner: {sorted(unknown)}")
-        if self.max_questions is not None and self.max_questions < 1:
-            raise EasyqError("max_questions must be at least 1")
-        pairs = self.pool_size * (self.pool_size - 1) // 2
-        if self.limit > pairs:
-            raise EasyqError(f"a pool of {self.pool_size} has only {pairs} questions")
-
-    @property
-    def weak(self) -> bool:
-        return self.query_type == "weak"
-
-    def learner_config(self, method: str) -> LearnerConfig:
-        """The learner of `method` in this session."""
-        return LearnerConfig(method=Method(method), query_type=QueryType(self.query_type),
-                             delta=parse_delta(self.delta), cost=float(self.cost),
-                             cost_kind=CostKind(self.cost_kind), n_samples=self.n_samples)
-
-    @property
-    def limit(self) -> int:
-        """The most questions this session asks (the schedule's length, or max_questions)."""
-        caps = [n for n in (self.max_questions, None if self.schedule is None else len(self.schedule)) if n]
-        return min(caps) if caps else self.pool_size * (self.pool_size - 1) // 2
-
-    def to_json(self) -> dict[str, Any]:
-        doc = asdict(self)
-        doc["methods"] = list(self.methods)
-        doc["schedule"] = None if self.schedule is None else list(self.schedule)
-        return doc
-
-    @classmethod
-    def from_json(cls, doc: dict[str, Any]) -> SessionConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = set(doc) - known
-        if unknown:
-            raise SessionError(f"unknown config fields {sorted(unknown)}")
-        values = dict(doc)
-        values["methods"] = tuple(values.get("methods", ("information",)))
-        if values.get("schedule") is not None:
-            values["schedule"] = tuple(values["schedule"])
-        try:
-            return cls(**values)
-        except EasyqError as exc:
-            raise SessionError(f"bad config: {exc}") from None
-        except (TypeError, ValueError) as exc:
-            raise SessionError(f"bad config: {exc}") from None
+__all__ = ["Belief", "LoopSession", "Question", "SessionConfig"]
 
 
 @dataclass(frozen=True)
@@ -151,8 +56,8 @@ class Question:
     """The question on screen, with what the robot expects of it."""
 
     number: int
-    learner: str
-    method: str
+    learner: Method
+    method: Method
     i: int
     """Pool index of option A."""
     j: int
@@ -165,8 +70,8 @@ class Question:
     """Expected information of the answer, bits."""
     value: float
     """The method's own objective."""
-    probs: dict[str, float]
-    """Predicted chance of each answer."""
+    probs: dict[AnswerWord, float]
+    """Predicted chance of each answer, by its word."""
     cost: float
     stop_value: float
     """r* = max_Q [IG(Q) - c(Q)] (Theorem 3)."""
@@ -174,8 +79,8 @@ class Question:
     """r* >= 0: the best question is still worth its cost."""
 
     @property
-    def answers(self) -> tuple[str, ...]:
-        return ("A", "B", "equal") if self.weak else ("A", "B")
+    def answers(self) -> tuple[Answer, ...]:
+        return answers_of(self.weak)
 
 
 @dataclass(frozen=True)
@@ -195,7 +100,7 @@ class Belief:
 class LoopSession:
     """A question-asking session backed by its session file (see the module docstring)."""
 
-    def __init__(self, path: Path, config: SessionConfig, record: SessionRecord, pool: Any,
+    def __init__(self, path: Path, config: SessionConfig, record: SessionRecord, pool: Pool,
                  read_only: bool = False, lock: store.SessionLock | None = None) -> None:
         from easyq_tui import scenes
 
@@ -203,7 +108,7 @@ class LoopSession:
         self.config = config
         self.record = record
         self.pool = pool
-        self.scene = scenes.load(config.scene)
+        self.scene: Scene = scenes.load(config.scene)
         self.read_only = read_only
         self._lock = threading.RLock()
         self._question: Question | None = None
@@ -256,13 +161,14 @@ class LoopSession:
             pool = load_pool(config.scene, config.pool_size, config.seed,
                              workers=os.cpu_count() or 1, progress=progress)
             rng = _session_rng(config.seed)
-            prior = {m: _to_record(_prior(pool.features.shape[1], rng, config, m))
+            d = pool.features.shape[1]
+            prior = {m: _to_record(learner.prior(d, config.learner_config(m), rng))
                      for m in config.methods}
             record = SessionRecord(
-                config=config.to_json(),
-                pool={"scene": pool.scene, "size": pool.size, "seed": pool.seed,
-                      "fingerprint": pool.fingerprint},
-                rng=rng.bit_generator.state,
+                config=config,
+                pool=PoolInfo(scene=pool.scene, size=pool.size, seed=pool.seed,
+                              fingerprint=pool.fingerprint),
+                rng=RngState.of(rng.bit_generator.state),
                 prior=prior,
             )
             session = cls(path, config, record, pool, lock=lock)
@@ -301,13 +207,8 @@ class LoopSession:
         path = Path(path)
         lock = None if read_only else store.SessionLock.acquire(path)
         try:
-            record = store.load(path)
-            if record.scene not in scenes.names():
-                raise SessionError(f"{path}: unknown scene {record.scene!r}")
-            try:
-                config = SessionConfig.from_json(record.config)
-            except SessionError as exc:
-                raise SessionError(f"{path}: {exc}") from None
+            record = store.load(path)  # the config too is checked, the scene known
+            config = record.config
             d = scenes.load(config.scene).d
             if store.dimension(record) != d:
                 raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
@@ -317,7 +218,7 @@ class LoopSession:
                 before_pool(config)
             pool = load_pool(config.scene, config.pool_size, config.seed,
                              workers=os.cpu_count() or 1, progress=progress)
-            if pool.fingerprint != record.pool.get("fingerprint"):
+            if pool.fingerprint != record.pool.fingerprint:
                 raise SessionError(f"{path}: made with a different pool (its trajectories are not "
                                    f"this machine's {config.scene} pool of {config.pool_size}, "
                                    f"seed {config.seed})")
@@ -361,7 +262,7 @@ class LoopSession:
 
     def _restore(self) -> None:
         """Rebuild the posteriors and the generator from the record."""
-        self.samples: dict[str, Any] = {}
+        self.samples: dict[Method, Samples] = {}
         for name, prior in self.record.prior.items():
             self.samples[name] = _from_record(prior)
         for q in self.record.queries:
@@ -369,7 +270,7 @@ class LoopSession:
         state = self.record.queries[-1].rng if self.record.queries else self.record.rng
         self.rng = np.random.Generator(np.random.PCG64())
         try:
-            self.rng.bit_generator.state = state
+            self.rng.bit_generator.state = state.to_numpy()
         except (TypeError, ValueError, KeyError) as exc:
             raise SessionError(f"{self.path}: bad generator state ({exc})") from None
 
@@ -389,20 +290,20 @@ class LoopSession:
 
     @property
     def stop_reason(self) -> str | None:
-        return None if self.record.finished is None else str(self.record.finished["reason"])
+        return None if self.record.finished is None else self.record.finished.reason
 
     @property
     def exhausted(self) -> bool:
         """All the questions this session may ask have been answered."""
         return len(self.records) >= self.config.limit
 
-    def learner_for(self, number: int) -> str:
+    def learner_for(self, number: int) -> Method:
         """The learner that asks question `number` (1-based)."""
         if self.config.schedule is not None:
             return self.config.schedule[number - 1]
         return self.config.methods[0]
 
-    def learner_config(self, learner: str) -> LearnerConfig:
+    def learner_config(self, learner: Method | str) -> LearnerConfig:
         """The learner that asks for method `learner` (the study has two)."""
         return self.config.learner_config(learner)
 
@@ -422,7 +323,7 @@ class LoopSession:
         config = self.learner_config(name)
         features = self.pool.features
         q = learner.choose(self.samples[name], features, config,
-                           {tuple(r.pair) for r in self.records}, self.rng)
+                           {r.pair for r in self.records}, self.rng)
         stop_value = float("nan") if q.stop_value is None else q.stop_value
         return Question(
             number=number, learner=name, method=name, i=q.i, j=q.j,
@@ -432,8 +333,9 @@ class LoopSession:
             cost=q.cost, stop_value=stop_value, worth_asking=q.worth_asking,
         )
 
-    def answer(self, answer: str, seconds: float = 0.0) -> QueryRecord:
-        """Record the answer to the current question, update its learner's posterior, save.
+    def answer(self, answer: Answer | str, seconds: float = 0.0) -> QueryRecord:
+        """Record the answer (an `Answer`, or its word) to the current question, update its
+        learner's posterior, save.
 
         Raises:
             EasyqError: no question is open, or the answer is not one it offers.
@@ -444,15 +346,17 @@ class LoopSession:
             question = self.next_question()
             if question is None:
                 raise EasyqError("no question is open")
-            if answer not in question.answers:
-                raise EasyqError(f"answer must be one of {', '.join(question.answers)}")
+            offered = question.answers
+            given = answer if isinstance(answer, Answer) else _answer(answer)
+            if given not in offered:
+                raise EasyqError(f"answer must be one of {', '.join(a.word for a in offered)}")
             name = question.learner
             mine = [q for q in self.records if q.learner == name]
             d = len(question.features_a)
             history = learner.History.of(
                 [np.subtract(q.features_a, q.features_b) for q in mine]
                 + [question.features_a - question.features_b],
-                [Answer.from_word(q.answer) for q in mine] + [Answer.from_word(answer)],
+                [q.answer for q in mine] + [given],
                 [q.weak for q in mine] + [question.weak], d)
             samples = learner.update(history, self.learner_config(name), self.rng)
             record = QueryRecord(
@@ -461,8 +365,8 @@ class LoopSession:
                 features_a=question.features_a.tolist(), features_b=question.features_b.tolist(),
                 weak=question.weak, info_gain=question.info_gain, value=question.value,
                 probs=question.probs, cost=question.cost, stop_value=question.stop_value,
-                answer=answer, seconds=round(float(seconds), 3), timestamp=store.now(),
-                posterior=_to_record(samples), rng=self.rng.bit_generator.state,
+                answer=given, seconds=round(float(seconds), 3), timestamp=store.now(),
+                posterior=_to_record(samples), rng=RngState.of(self.rng.bit_generator.state),
             )
             self.records.append(record)
             try:
@@ -482,7 +386,7 @@ class LoopSession:
                 raise EasyqError("no answered question to annotate")
             last = self.records[-1]
             line = store.extra_line(last.number, extra)
-            self.records[-1] = replace(last, extra={**last.extra, **extra})
+            self.records[-1] = msgspec.structs.replace(last, extra={**last.extra, **extra})
             try:
                 store.append(self.record, self.path, line)
             except BaseException:
@@ -525,8 +429,8 @@ class LoopSession:
         """End the session (the person may not be asked more); saves."""
         with self._lock:
             self._writable()
-            finished = {"reason": str(reason), "timestamp": store.now(),
-                        "questions": len(self.records)}
+            finished = Finished(reason=str(reason), timestamp=store.now(),
+                                questions=len(self.records))
             line = store.finish_line(finished)
             before, self.record.finished = self.record.finished, finished
             try:
@@ -536,17 +440,6 @@ class LoopSession:
                 raise
             self._question = None
 
-    def resume_asking(self) -> None:
-        """Reopen a finished session so the person can keep going; saves."""
-        with self._lock:
-            self._writable()
-            before, self.record.finished = self.record.finished, None
-            try:
-                store.append(self.record, self.path, store.finish_line(None))
-            except BaseException:
-                self.record.finished = before
-                raise
-
     def _writable(self) -> None:
         if self.read_only:
             raise EasyqError(f"{self.path}: opened read-only")
@@ -555,9 +448,9 @@ class LoopSession:
 
     # ---- what the robot believes --------------------------------------------------------
 
-    def belief(self, learner: str | None = None) -> Belief:
+    def belief(self, learner: Method | str | None = None) -> Belief:
         """The current belief of a learner (the first one by default)."""
-        name = learner or self.config.methods[0]
+        name = Method(learner) if learner else self.config.methods[0]
         answered = sum(1 for q in self.records if q.learner == name)
         return _belief(self.samples[name], answered)
 
@@ -575,9 +468,9 @@ class LoopSession:
             return _belief(_from_record(earlier[-1].posterior), len(earlier))
         return _belief(_from_record(self.record.prior[q.learner]), 0)
 
-    def best_index(self, learner: str | None = None) -> int:
+    def best_index(self, learner: Method | str | None = None) -> int:
         """The pool trajectory with the highest reward under the posterior mean."""
-        name = learner or self.config.methods[0]
+        name = Method(learner) if learner else self.config.methods[0]
         w = np.asarray(self.samples[name].w).mean(axis=0)
         return int(np.argmax(self.pool.features @ w))
 
@@ -631,21 +524,22 @@ def _session_rng(seed: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0xEA5E])))
 
 
-def _prior(d: int, rng: np.random.Generator, config: SessionConfig, method: str) -> Any:
-    return learner.prior(d, config.learner_config(method), rng)
+def _answer(word: str) -> Answer:
+    try:
+        return Answer.from_word(word)
+    except ValueError as exc:
+        raise EasyqError(str(exc)) from None
 
 
-def _to_record(samples: Any) -> PosteriorRecord:
-    return PosteriorRecord(
+def _to_record(samples: Samples) -> Posterior:
+    return Posterior(
         w=np.asarray(samples.w, dtype=float).tolist(),
         delta=None if samples.delta is None else np.asarray(samples.delta, dtype=float).tolist(),
         beta=None if samples.beta is None else np.asarray(samples.beta, dtype=float).tolist(),
     )
 
 
-def _from_record(record: PosteriorRecord) -> Any:
-    from easyq_tui.posterior import Samples
-
+def _from_record(record: Posterior) -> Samples:
     return Samples(
         w=np.asarray(record.w, dtype=float),
         delta=None if record.delta is None else np.asarray(record.delta, dtype=float),
@@ -654,7 +548,7 @@ def _from_record(record: PosteriorRecord) -> Any:
     )
 
 
-def _belief(samples: Any, answered: int) -> Belief:
+def _belief(samples: Samples, answered: int) -> Belief:
     w = np.asarray(samples.w, dtype=float)
     norms = np.linalg.norm(w, axis=1, keepdims=True)
     unit = w / np.where(norms > 0, norms, 1.0)

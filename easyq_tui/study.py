@@ -8,9 +8,11 @@ tractable, one trajectory optimised for each method's learned reward is shown as
 sides and rated on `FINAL_ITEM`; `prefers_information` undoes the sides so 7 always means
 "prefers the information-gain trajectory".
 
-The study writes into the session through `LoopSession.annotate_last` (per question: ``easy``,
-``distinguish``, ``items_seconds``) and `LoopSession.set_meta` (``study`` dict: participant,
-seed, feature ranking, the final pair and its rating). `easyq_tui.analyze` reads those keys back.
+The study writes into the session through `LoopSession.annotate_last` (per question a
+`session.items.StudyItems`: ``easy``, ``distinguish``, ``items_seconds``) and
+`LoopSession.set_meta` (a `session.items.StudyMeta` under ``study``: participant, seed, feature
+ranking, the final pair and its rating), each checked against those typed records before it is
+saved, and read back strictly. `easyq_tui.analyze` reads those keys back.
 """
 
 from __future__ import annotations
@@ -21,24 +23,27 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import msgspec
 import numpy as np
+from msgspec import UNSET
 
-from easyq_tui.errors import EasyqError
+from easyq_tui.errors import EasyqError, SessionError
+from easyq_tui.session import items
+from easyq_tui.session.items import FinalPair, StudyItems, StudyMeta
+from easyq_tui.vocab import Method
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from easyq_tui.engine import LoopSession, SessionConfig
     from easyq_tui.scenes.base import Scene
 
 #: The two methods the study compares, in the paper's order (the baseline first).
-STUDY_METHODS: tuple[str, str] = ("volume", "information")
-DEFAULT_QUESTIONS = 30
+STUDY_METHODS: tuple[Method, Method] = (Method.VOLUME, Method.INFORMATION)
 #: The 7-point item asked after every answer (7 = agree, 1 = disagree).
 EASY_ITEM = "It was easy to choose between the trajectories that the robot showed me."
 #: The Yes/No item asked after every answer.
 DISTINGUISH_ITEM = "Can you tell the difference between the options presented?"
 #: The final 7-point item over the two optimised trajectories (7 = agree).
 FINAL_ITEM = "Trajectory A better aligns with my preferences than trajectory B."
-LIKERT_LABELS = {1: "disagree", 4: "neutral", 7: "agree"}
 NEUTRAL = 4
 #: Final optimisation is tractable when the control vector is this short (the paper excluded
 #: Fetch, z = 57, "to avoid prohibitive trajectory optimization").
@@ -61,7 +66,7 @@ def participant_seed(participant: str, scene: str) -> int:
     return int.from_bytes(digest[:8], "big") >> 1
 
 
-def make_schedule(n_questions: int, rng: np.random.Generator) -> tuple[str, ...]:
+def make_schedule(n_questions: int, rng: np.random.Generator) -> tuple[Method, ...]:
     """The blind interleaving: which method asks question k.
 
     Args:
@@ -81,7 +86,7 @@ def make_schedule(n_questions: int, rng: np.random.Generator) -> tuple[str, ...]
         )
     half = n_questions // 2
     order = np.array([STUDY_METHODS[0]] * half + [STUDY_METHODS[1]] * half)
-    return tuple(str(m) for m in rng.permutation(order))
+    return tuple(Method(str(m)) for m in rng.permutation(order))
 
 
 def check_participant(participant: str) -> str:
@@ -119,10 +124,12 @@ def study_config(
     """
     from easyq_tui.engine import SessionConfig
 
+    from easyq_tui.vocab import QueryType
+
     return SessionConfig(
         scene=scene,
         methods=STUDY_METHODS,
-        query_type="strict",
+        query_type=QueryType.STRICT,
         schedule=make_schedule(n_questions, rng),
         max_questions=n_questions,
         mode="study",
@@ -131,21 +138,21 @@ def study_config(
     )
 
 
-def check_likert(value: Any) -> int:
+def check_likert(value: object) -> int:
     """A 7-point answer as an int in 1..7; anything else is an EasyqError."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 1 <= value <= 7:
         raise EasyqError(f"a 7-point answer must be an integer 1-7, got {value!r}")
     return int(value)
 
 
-def check_yes_no(value: Any) -> bool:
+def check_yes_no(value: object) -> bool:
     """A Yes/No answer as a bool."""
     if not isinstance(value, bool | np.bool_):
         raise EasyqError(f"a Yes/No answer must be true or false, got {value!r}")
     return bool(value)
 
 
-def prefers_information(rating: int, side_a: str) -> int:
+def prefers_information(rating: int, side_a: Method | str) -> int:
     """Undo the random sides of the final rating: 7 = "prefers information gain".
 
     The item says "A better aligns with my preferences than B" (7 = agree). When the
@@ -167,7 +174,7 @@ def prefers_information(rating: int, side_a: str) -> int:
     raise EasyqError(f"unknown method {side_a!r} on side A (expected volume or information)")
 
 
-def assign_sides(rng: np.random.Generator) -> dict[str, str]:
+def assign_sides(rng: np.random.Generator) -> dict[str, Method]:
     """Random sides for the final pair: ``{"A": method, "B": other method}``."""
     a = STUDY_METHODS[int(rng.integers(2))]
     b = STUDY_METHODS[1 - STUDY_METHODS.index(a)]
@@ -289,34 +296,66 @@ def optimise_trajectory(
 # --- the study driver over a LoopSession -------------------------------------------------------
 
 
+def read_meta(session: LoopSession) -> StudyMeta:
+    """The study's session data, decoded strictly (empty when not set yet).
+
+    Raises:
+        SessionError: one line naming the file and the bad field.
+    """
+    try:
+        return items.read_meta(session.meta, META_KEY)
+    except SessionError as exc:
+        raise SessionError(f"{session.path}: {exc}") from None
+
+
 def study_meta(session: LoopSession) -> dict[str, Any]:
-    """The study's session-level dict (empty when not set yet)."""
-    return dict(session.meta.get(META_KEY) or {})
+    """The study's session data as JSON values (checked as `read_meta` does)."""
+    return items.to_json(read_meta(session))
 
 
 def update_meta(session: LoopSession, **values: Any) -> None:
-    """Merge `values` into the study dict of the session meta, and save."""
-    meta = study_meta(session)
-    meta.update(values)
-    session.set_meta(**{META_KEY: meta})
+    """Merge `values` into the study data of the session meta, and save.
+
+    Raises:
+        EasyqError: the merged data is not a `StudyMeta` (nothing is saved).
+    """
+    merged = {**study_meta(session), **values}
+    try:
+        meta = msgspec.convert(merged, StudyMeta, strict=True)
+    except msgspec.ValidationError as exc:
+        raise EasyqError(f"refusing to save study data that could not be read back ({exc})"
+                         ) from None
+    session.set_meta(**{META_KEY: items.to_json(meta)})
 
 
 def record_items(
     session: LoopSession, easy: int, distinguish: bool, seconds: float | None = None
 ) -> None:
     """Store the two per-question items on the last answered question, and save."""
-    extra: dict[str, Any] = {"easy": check_likert(easy), "distinguish": check_yes_no(distinguish)}
-    if seconds is not None:
-        extra["items_seconds"] = round(float(seconds), 3)
-    session.annotate_last(**extra)
+    given = StudyItems(easy=check_likert(easy), distinguish=check_yes_no(distinguish),
+                       items_seconds=UNSET if seconds is None else round(float(seconds), 3))
+    session.annotate_last(**items.to_json(given))
+
+
+def read_items(session: LoopSession, k: int) -> StudyItems:
+    """The items of answered question k (0-based), decoded strictly.
+
+    Raises:
+        SessionError: one line naming the file, the question and the bad field.
+    """
+    q = session.records[k]
+    try:
+        return items.read_items(q.extra, q.number)
+    except SessionError as exc:
+        raise SessionError(f"{session.path}: {exc}") from None
 
 
 def pending_items(session: LoopSession) -> bool:
     """Whether the last answered question still lacks its two items (resume lands there)."""
     if not session.records:
         return False
-    extra = session.records[-1].extra
-    return extra.get("easy") is None or extra.get("distinguish") is None
+    given = read_items(session, len(session.records) - 1)
+    return given.easy in (None, UNSET) or given.distinguish in (None, UNSET)
 
 
 @dataclass(frozen=True)
@@ -339,15 +378,16 @@ def next_step(session: LoopSession, *, ranking: bool = True) -> StudyStep:
     Returns:
         The `StudyStep`.
     """
-    meta = study_meta(session)
-    if ranking and "feature_ranking" not in meta and not session.records:
+    meta = read_meta(session)
+    if ranking and meta.feature_ranking is UNSET and not session.records:
         return StudyStep("ranking")
     if pending_items(session):
         return StudyStep("items")
     if not session.finished and not session.exhausted:
         return StudyStep("question")
-    final = meta.get("final")
-    if final is None or (final.get("rating") is None and final.get("skipped") is None):
+    final = meta.final
+    if not isinstance(final, FinalPair) or (final.rating in (None, UNSET)
+                                            and final.skipped in (None, UNSET)):
         return StudyStep("final")
     return StudyStep("done")
 
@@ -375,11 +415,11 @@ def prepare_final(
         The ``final`` dict stored in the meta: ``sides`` {"A": method, "B": method},
         ``trajectories`` {method: OptimisedTrajectory.to_json()}, ``rating`` None.
     """
-    meta = study_meta(session)
-    if meta.get("final") is not None:
-        return meta["final"]
+    meta = read_meta(session)
+    if isinstance(meta.final, FinalPair):
+        return items.to_json(meta.final)
     scene, pool = session.scene, session.pool
-    trajectories = {}
+    trajectories: dict[str, dict[str, Any]] = {}
     for method in STUDY_METHODS:
         if progress is not None:
             progress(f"optimising a trajectory for what you taught ({len(trajectories) + 1}/2)")
@@ -395,10 +435,12 @@ def prepare_final(
             max_evaluations=max_evaluations,
             starts=starts,
         ).to_json()
-    rng = np.random.default_rng([int(meta.get("seed", 0)), 1])
-    final = {"sides": assign_sides(rng), "trajectories": trajectories, "rating": None}
+    seed = meta.seed if isinstance(meta.seed, int) else 0
+    rng = np.random.default_rng([seed, 1])
+    final: dict[str, Any] = {"sides": assign_sides(rng), "trajectories": trajectories,
+                             "rating": None}
     update_meta(session, final=final)
-    return final
+    return items.to_json(read_meta(session).final)  # type: ignore[arg-type]
 
 
 def skip_final(session: LoopSession, reason: str) -> None:
@@ -408,16 +450,16 @@ def skip_final(session: LoopSession, reason: str) -> None:
 
 def record_final(session: LoopSession, rating: int, seconds: float | None = None) -> int:
     """Store the final rating with its undone value, finish the session; returns the undone value."""
-    meta = study_meta(session)
-    final = dict(meta.get("final") or {})
-    if "sides" not in final:
+    final = read_meta(session).final
+    if not isinstance(final, FinalPair) or not isinstance(final.sides, dict):
         raise EasyqError("the final pair was not prepared")
-    final["rating"] = check_likert(rating)
-    final["prefers_information"] = prefers_information(final["rating"], final["sides"]["A"])
-    final["seconds"] = None if seconds is None else round(float(seconds), 3)
-    final["answered_at"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    update_meta(session, final=final)
-    return final["prefers_information"]
+    undone = prefers_information(rating, final.sides["A"])
+    rated = msgspec.structs.replace(
+        final, rating=check_likert(rating), prefers_information=undone,
+        seconds=None if seconds is None else round(float(seconds), 3),
+        answered_at=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+    update_meta(session, final=items.to_json(rated))
+    return undone
 
 
 def final_controls(final: dict[str, Any], side: str) -> np.ndarray:

@@ -201,7 +201,7 @@ def _brute_stop_value(run: LoopSession, learner: str, cost) -> float:
                 continue
             psi = f[i] - f[j]
             c = float(np.asarray(cost(psi[None, :]))[0])
-            best = max(best, _brute_information(w, psi, run.config.delta, run.config.weak) - c)
+            best = max(best, _brute_information(w, psi, run.config.delta.value, run.config.weak) - c)
     return best
 
 
@@ -223,11 +223,11 @@ def test_question_probabilities_and_stop_value_match_brute_force(tmp_path: Path,
     psi = q.features_a - q.features_b
     np.testing.assert_allclose(q.features_a, run.pool.features[q.i])
     np.testing.assert_allclose(q.features_b, run.pool.features[q.j])
-    expected = _brute_probs(w, psi, float(config.delta), config.weak)
+    expected = _brute_probs(w, psi, config.delta.value, config.weak)
     assert list(q.probs) == (["A", "B", "equal"] if config.weak else ["A", "B"])
     np.testing.assert_allclose(list(q.probs.values()), expected, rtol=1e-9, atol=1e-12)
     assert abs(q.probs["A"] - q.probs["B"]) > 1e-3  # a swap of A and B would show
-    assert q.info_gain == pytest.approx(_brute_information(w, psi, float(config.delta), config.weak),
+    assert q.info_gain == pytest.approx(_brute_information(w, psi, config.delta.value, config.weak),
                                         abs=1e-9)
     cost = Cost(config.cost, config.cost_kind)
     assert q.cost == pytest.approx(float(cost(psi[None, :])[0]), abs=1e-12)

@@ -5,37 +5,38 @@ from __future__ import annotations
 import json
 import os
 import zlib
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from msgspec.structs import replace
 
 from easyq_tui import session as store
 from easyq_tui.engine import SessionConfig
-from easyq_tui.errors import SessionError
-from easyq_tui.session import PosteriorRecord, QueryRecord, SessionRecord
+from easyq_tui.errors import EasyqError, SessionError
+from easyq_tui.session import Finished, PoolInfo, Posterior, QueryRecord, RngState, SessionRecord
+from easyq_tui.vocab import Answer, Method
 
 
-def _state(k: int) -> dict:
-    return np.random.Generator(np.random.PCG64(k)).bit_generator.state
+def _state(k: int) -> RngState:
+    return RngState.of(np.random.Generator(np.random.PCG64(k)).bit_generator.state)
 
 
 def _query(k: int) -> QueryRecord:
     return QueryRecord(
-        number=k + 1, learner="information", method="information", pair=(k, k + 1),
+        number=k + 1, learner=Method.INFORMATION, method=Method.INFORMATION, pair=(k, k + 1),
         features_a=[1.0, 2.0], features_b=[0.5, -1.0], weak=True, info_gain=0.7,
         value=0.7, probs={"A": 0.4, "B": 0.3, "equal": 0.3}, cost=0.1, stop_value=0.6,
-        answer=("A", "B", "equal")[k % 3], seconds=1.5, timestamp=store.now(),
-        posterior=PosteriorRecord(w=[[0.2, 0.1], [0.0, 0.5]]), rng=_state(k + 1),
+        answer=Answer(k % 3), seconds=1.5, timestamp=store.now(),
+        posterior=Posterior(w=[[0.2, 0.1], [0.0, 0.5]]), rng=_state(k + 1),
     )
 
 
 def _record(n_queries: int = 2) -> SessionRecord:
-    config = SessionConfig(scene="lds", pool_size=10, seed=0).to_json()
-    return SessionRecord(config=config, pool={"scene": "lds", "size": 10, "seed": 0,
-                         "fingerprint": "f"}, rng=_state(0),
-                         prior={"information": PosteriorRecord(w=[[0.1, 0.2], [-0.3, 0.4]])},
+    return SessionRecord(config=SessionConfig(scene="lds", pool_size=10, seed=0),
+                         pool=PoolInfo(scene="lds", size=10, seed=0, fingerprint="f"),
+                         rng=_state(0),
+                         prior={Method.INFORMATION: Posterior(w=[[0.1, 0.2], [-0.3, 0.4]])},
                          queries=[_query(k) for k in range(n_queries)])
 
 
@@ -50,7 +51,8 @@ def test_round_trip_is_exact(tmp_path: Path) -> None:
     store.create(record, path)
     loaded = store.load(path)
     _same(loaded, record)
-    assert loaded.queries[0].rng["state"]["state"] > 2**64  # big ints survive
+    assert loaded.queries[0].rng.state.state > 2**64  # big ints survive
+    assert [q.answer for q in loaded.queries] == [Answer.A, Answer.B]
     lines = path.read_bytes().split(b"\n")
     header = json.loads(lines[0])
     assert header["schema"] == store.SCHEMA and header["version"] == store.VERSION == 2
@@ -67,7 +69,7 @@ def test_every_change_is_one_appended_line_and_loads_back(tmp_path: Path) -> Non
         lambda: (record.queries.__setitem__(-1, replace(record.queries[-1], extra={"easy": 5})),
                  store.extra_line(2, {"easy": 5})),
         lambda: (record.meta.update(who="p1"), store.meta_line({"who": "p1"})),
-        lambda: (setattr(record, "finished", {"reason": "done", "timestamp": "t", "questions": 2}),
+        lambda: (setattr(record, "finished", Finished(reason="done", timestamp="t", questions=2)),
                  store.finish_line(record.finished)),
         lambda: (record.queries.pop(), setattr(record, "finished", None), store.undo_line(2)),
     ]
@@ -151,8 +153,10 @@ def test_an_unsaveable_number_is_refused_before_writing(tmp_path: Path) -> None:
     record = _record(1)
     store.create(record, path)
     before = path.read_bytes()
-    with pytest.raises(Exception, match="could not be read back"):
-        store.answer_line(replace(_query(1), cost=float("nan")))
+    for bad in (replace(_query(1), cost=float("nan")), replace(_query(1), rng={}),
+                replace(_query(1), probs={"A": 1.0}), replace(_query(1), learner="telepathy")):
+        with pytest.raises(EasyqError, match="could not be read back"):
+            store.answer_line(bad)
     assert path.read_bytes() == before
 
 
