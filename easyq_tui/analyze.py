@@ -99,7 +99,7 @@ def participant_from_record(record: Any, path: Path) -> Participant:
     """
     config, meta = record.config, record.meta
     study = meta.get(META_KEY)
-    if config.get("mode") != "study":
+    if config.mode != "study":
         raise NotAStudy(str(path))
     study = study if isinstance(study, dict) else {}
     methods, easy, distinguish = [], [], []
@@ -123,7 +123,7 @@ def participant_from_record(record: Any, path: Path) -> Participant:
             raise _fail(path, f"final rating {rating!r} is not an integer 1-7")
         if side_a not in STUDY_METHODS:
             raise _fail(path, f"final rating without a valid side assignment ({side_a!r})")
-    planned = config.get("max_questions") or len(config.get("schedule") or ()) or len(methods)
+    planned = config.max_questions or len(config.schedule or ()) or len(methods)
     return Participant(
         path=str(path),
         scene=record.scene,

@@ -29,7 +29,8 @@ def softplus(z: np.ndarray) -> np.ndarray:
     Returns:
         Array of the same shape.
     """
-    return np.logaddexp(0.0, z)
+    out: np.ndarray = np.logaddexp(0.0, z)
+    return out
 
 
 def log_expm1(y: np.ndarray) -> np.ndarray:
@@ -59,7 +60,8 @@ def log_probs_strict(rewards: np.ndarray, beta: float | np.ndarray = 1.0) -> np.
     """
     r = np.asarray(rewards, dtype=float) * np.asarray(beta, dtype=float)[..., None]
     m = r.max(axis=-1, keepdims=True)
-    return r - m - np.log(np.exp(r - m).sum(axis=-1, keepdims=True))
+    out: np.ndarray = r - m - np.log(np.exp(r - m).sum(axis=-1, keepdims=True))
+    return out
 
 
 def log_probs_weak(
@@ -132,4 +134,5 @@ def log_likelihood(
     b = np.asarray(beta, dtype=float)
     b = b[:, None] if b.ndim else b
     logp = log_probs_weak(x, d, b)
-    return np.take_along_axis(logp, answers[None, :, None], axis=-1)[..., 0].sum(axis=-1)
+    out: np.ndarray = np.take_along_axis(logp, answers[None, :, None], axis=-1)[..., 0].sum(axis=-1)
+    return out

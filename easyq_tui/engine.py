@@ -39,8 +39,7 @@ from easyq_tui.session import (
     SessionConfig,
     SessionRecord,
 )
-from easyq_tui.session.records import AnswerWord
-from easyq_tui.vocab import Answer, CostKind, Method, QueryType, answers_of, names
+from easyq_tui.vocab import Answer, AnswerWord, Method, answers_of
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from easyq_tui.pool import Pool

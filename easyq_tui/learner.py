@@ -195,7 +195,8 @@ def predict(samples: Samples, psi: np.ndarray, config: LearnerConfig) -> np.ndar
     x = np.asarray(samples.w, dtype=float) @ np.asarray(psi, dtype=float)
     beta = 1.0 if samples.beta is None else samples.beta
     p = np.exp(answer_log_probs(x, config.weak, config.model_delta(samples), beta)).mean(axis=0)
-    return p / p.sum()
+    probs: np.ndarray = p / p.sum()
+    return probs
 
 
 def choose(samples: Samples, features: np.ndarray, config: LearnerConfig,

@@ -15,6 +15,8 @@ import math
 import socket
 from collections.abc import Callable
 
+from easyq_tui.vocab import Delta, Known, Learned
+
 DELTA_MAX = 100.0
 """Largest About-Equal threshold delta. The weights lie in the unit ball and the normalised
 feature differences are a few units, so a delta above this answers "About Equal" to everything;
@@ -54,19 +56,19 @@ def _integer(text: str, low: int, high: int, what: str = "") -> int:
     return value
 
 
-def delta(text: str) -> float | str:
+def delta(text: str) -> Delta:
     """`--delta`: a finite number in [0, DELTA_MAX] (> 0 for a weak session), or "learn".
 
     The weak/strict rule needs the query type too, so `SessionConfig` checks it (with the
     same range in its message).
     """
     if text == "learn":
-        return "learn"
+        return Learned()
     what = f"a number in [0, {DELTA_MAX:g}] (> 0 with About Equal) or 'learn'"
     value = _number(text, what)
     if not 0 <= value <= DELTA_MAX:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text}")
-    return value
+    return Known(value)
 
 
 def cost(text: str) -> float:

@@ -244,7 +244,8 @@ def sample_posterior(
     fixed = np.array([delta0, beta0])
 
     def log_target(theta: np.ndarray) -> np.ndarray:
-        return _kernels.log_posterior(theta, psi, answers, weak, layout, fixed, bounds)
+        out: np.ndarray = _kernels.log_posterior(theta, psi, answers, weak, layout, fixed, bounds)
+        return out
 
     if init is None:
         cand = _draw_prior(m * config.init_factor, d, rng, learn_delta, learn_beta, config)
@@ -295,4 +296,5 @@ def _run(theta: np.ndarray, lp: np.ndarray, chol: np.ndarray, n_steps: int,
     z = rng.standard_normal((n_steps, c, p)) @ chol.T
     log_u = np.log(rng.random((n_steps, c)))
     accepted = _kernels.mh_chains(theta, lp, np.ascontiguousarray(z), log_u, *args)
-    return accepted / (n_steps * c)
+    rate: float = accepted / (n_steps * c)
+    return rate

@@ -123,7 +123,6 @@ def study_config(
         A `SessionConfig` with strict questions, both methods and the saved schedule.
     """
     from easyq_tui.engine import SessionConfig
-
     from easyq_tui.vocab import QueryType
 
     return SessionConfig(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum, StrEnum
+from typing import Literal
 
 DEFAULT_QUESTIONS = 30
 """Questions per simulated user, and per study participant (the paper's 30)."""
@@ -30,8 +31,12 @@ class Answer(IntEnum):
     EQUAL = 2
 
     @property
-    def word(self) -> str:
+    def word(self) -> AnswerWord:
         """How the session file and the screen spell it: "A", "B" or "equal"."""
+        return ANSWER_WORDS[self]
+
+    def __str__(self) -> str:
+        """Its word, so that a screen showing an answer shows "A", not its code."""
         return ANSWER_WORDS[self]
 
     @classmethod
@@ -47,8 +52,10 @@ class Answer(IntEnum):
             raise ValueError(f"an answer is A, B or equal, not {word!r}") from None
 
 
-ANSWER_WORDS = {Answer.A: "A", Answer.B: "B", Answer.EQUAL: "equal"}
-_BY_WORD = {w: a for a, w in ANSWER_WORDS.items()}
+AnswerWord = Literal["A", "B", "equal"]
+"""An answer as the session file and the screen spell it."""
+ANSWER_WORDS: dict[Answer, AnswerWord] = {Answer.A: "A", Answer.B: "B", Answer.EQUAL: "equal"}
+_BY_WORD: dict[str, Answer] = {w: a for a, w in ANSWER_WORDS.items()}
 
 
 def answers_of(weak: bool) -> tuple[Answer, ...]:
@@ -112,6 +119,9 @@ class Known:
     def to_json(self) -> float:
         return self.value
 
+    def __str__(self) -> str:
+        return f"{self.value:g}"
+
 
 @dataclass(frozen=True)
 class Learned:
@@ -119,7 +129,10 @@ class Learned:
 
     prior_max: float = DEFAULT_DELTA_PRIOR_MAX
 
-    def to_json(self) -> str:
+    def to_json(self) -> Literal["learn"]:
+        return "learn"
+
+    def __str__(self) -> str:
         return "learn"
 
 

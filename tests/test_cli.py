@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from easyq_tui.cli import COMMANDS, main
+from easyq_tui.vocab import Known, Learned
 
 
 def test_help_lists_every_command(capsys: pytest.CaptureFixture[str]) -> None:
@@ -100,8 +101,8 @@ def test_good_flag_values_parse() -> None:
 
     args = build_parser().parse_args(["run", "--delta", "0.5", "--cost", "0", "--pool", "2",
                                       "--seed", "7", "--port", "0", "--host", "localhost"])
-    assert (args.delta, args.cost, args.pool, args.seed, args.port) == (0.5, 0.0, 2, 7, 0)
-    assert build_parser().parse_args(["run", "--delta", "learn"]).delta == "learn"
+    assert (args.delta, args.cost, args.pool, args.seed, args.port) == (Known(0.5), 0.0, 2, 7, 0)
+    assert build_parser().parse_args(["run", "--delta", "learn"]).delta == Learned()
     assert build_parser().parse_args(["view", "--port", "65535"]).port == 65535
 
 

@@ -15,10 +15,10 @@ import json
 import os
 import tempfile
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 TARGETS = {"save_ms_at_200_max": 10.0}
@@ -28,6 +28,7 @@ def _records(n: int, d: int, m: int, seed: int = 0) -> tuple[Any, list[Any]]:
     from easyq_tui import session as store
     from easyq_tui.engine import SessionConfig
     from easyq_tui.session import PosteriorRecord, QueryRecord, SessionRecord
+    from easyq_tui.vocab import Answer, Method
 
     rng = np.random.default_rng(seed)
     gen = np.random.Generator(np.random.PCG64(seed))
@@ -35,20 +36,22 @@ def _records(n: int, d: int, m: int, seed: int = 0) -> tuple[Any, list[Any]]:
     def posterior() -> PosteriorRecord:
         return PosteriorRecord(w=(rng.standard_normal((m, d)) * 0.3).tolist())
 
-    config = SessionConfig(scene="driver", pool_size=1000, n_samples=m).to_json()
-    record = SessionRecord(config=config, pool={"scene": "driver", "size": 1000, "seed": 0,
-                                                "fingerprint": "f" * 64},
-                           rng=gen.bit_generator.state, prior={"information": posterior()})
+    config = SessionConfig(scene="driver", pool_size=1000, n_samples=m)
+    record = SessionRecord(config=config, pool=store.PoolInfo(scene="driver", size=1000, seed=0,
+                                                              fingerprint="f" * 64),
+                           rng=store.RngState.of(gen.bit_generator.state),
+                           prior={Method.INFORMATION: posterior()})
     queries = []
     for k in range(n):
         gen.random(10)
         queries.append(QueryRecord(
-            number=k + 1, learner="information", method="information", pair=(2 * k, 2 * k + 1),
+            number=k + 1, learner=Method.INFORMATION, method=Method.INFORMATION,
+            pair=(2 * k, 2 * k + 1),
             features_a=rng.standard_normal(d).tolist(), features_b=rng.standard_normal(d).tolist(),
             weak=True, info_gain=0.51, value=0.51,
             probs={"A": 0.31, "B": 0.29, "equal": 0.4}, cost=0.1, stop_value=0.41,
-            answer="A", seconds=2.5, timestamp=store.now(), posterior=posterior(),
-            rng=gen.bit_generator.state))
+            answer=Answer.A, seconds=2.5, timestamp=store.now(), posterior=posterior(),
+            rng=store.RngState.of(gen.bit_generator.state)))
     return record, queries
 
 
@@ -59,7 +62,8 @@ def _rewrite_v1(record: Any, path: Path, cache: dict[int, str]) -> None:
     lines = []
     for k, q in enumerate(record.queries):
         if k not in cache:
-            cache[k] = json.dumps(asdict(q), separators=(",", ":"), allow_nan=False)
+            cache[k] = json.dumps(msgspec.to_builtins(q.to_doc()), separators=(",", ":"),
+                                  allow_nan=False)
         lines.append(cache[k])
     doc = record.to_json(queries=False)
     doc["queries"] = "\u0000q\u0000"

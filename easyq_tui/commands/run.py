@@ -84,11 +84,7 @@ def check_conflicts(path: object, config: object, given: dict[str, object]) -> N
 
     for name, value in given.items():
         stored = getattr(config, name)
-        if name == "delta" and value != "learn" and stored != "learn":
-            same = float(value) == float(stored)  # type: ignore[arg-type]
-        else:
-            same = value == stored
-        if not same:
+        if value != stored:  # typed values (a delta is Known or Learned, from options.delta)
             shown = ",".join(stored) if isinstance(stored, tuple) else stored
             mine = ",".join(value) if isinstance(value, tuple) else value  # type: ignore[arg-type]
             raise EasyqError(

@@ -25,7 +25,6 @@ from easyq_tui.session.records import (
     D_MAX,
     FLOAT_MAX,
     SCHEMA,
-    AnswerWord,
     ConfigDoc,
     DiskState,
     Finished,
@@ -56,6 +55,7 @@ from easyq_tui.session.store import (
     save,
     undo_line,
 )
+from easyq_tui.vocab import AnswerWord
 
 PosteriorRecord = Posterior
 """The name callers know the stored samples by."""

@@ -40,6 +40,8 @@ E = TypeVar("E", bound=StrEnum)
 
 def _member(enum: type[E], value: object, what: str) -> E:
     try:
+        if not isinstance(value, str):
+            raise ValueError
         return enum(value)
     except ValueError:
         raise EasyqError(f"unknown {what} {value!r} (choose from {', '.join(names(enum))})") from None

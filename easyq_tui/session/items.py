@@ -27,7 +27,7 @@ Side = Literal["A", "B"]
 S = TypeVar("S", bound=Record)
 
 
-class StudyItems(Record):
+class StudyItems(Record, frozen=True):
     """The two items asked after every answer."""
 
     easy: Likert | None | UnsetType = UNSET
@@ -38,7 +38,7 @@ class StudyItems(Record):
     """Time taken to give both."""
 
 
-class OptimisedDoc(Record):
+class OptimisedDoc(Record, frozen=True):
     """A trajectory optimised for one learner's reward (`study.OptimisedTrajectory`)."""
 
     method: Method
@@ -50,7 +50,7 @@ class OptimisedDoc(Record):
     evaluations: Annotated[int, Meta(ge=0)]
 
 
-class FinalPair(Record):
+class FinalPair(Record, frozen=True):
     """The final comparison: two optimised trajectories on random sides, and its rating."""
 
     sides: dict[Side, Method] | UnsetType = UNSET
@@ -73,7 +73,7 @@ class FinalPair(Record):
             raise ValueError("a final rating without its sides")
 
 
-class StudyMeta(Record):
+class StudyMeta(Record, frozen=True):
     """The study's session data (meta key "study")."""
 
     participant: Participant | UnsetType = UNSET

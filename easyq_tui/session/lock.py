@@ -11,7 +11,6 @@ from pathlib import Path
 from easyq_tui.errors import EasyqError, SessionError
 
 
-
 def lock_path(path: Path) -> Path:
     """The lock file of a session: `.<name>.lock` beside it."""
     return path.with_name(f".{path.name}.lock")

@@ -21,12 +21,12 @@ import msgspec
 from msgspec import Meta, Struct
 
 from easyq_tui import options
-from easyq_tui.vocab import Answer, CostKind, Method, QueryType
+from easyq_tui.vocab import Answer, AnswerWord, CostKind, Method, QueryType
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from easyq_tui.session.config import SessionConfig
 
-SCHEMA = "easyq.session"
+SCHEMA: Literal["easyq.session"] = "easyq.session"
 FLOAT_MAX = 1e300
 """Any number in a file must lie in [-FLOAT_MAX, FLOAT_MAX]: nothing easyq stores comes near."""
 D_MAX = 64
@@ -41,8 +41,6 @@ PoolSize = Annotated[int, Meta(ge=options.POOL_MIN, le=options.POOL_MAX)]
 Seed = Annotated[int, Meta(ge=0, le=options.SEED_MAX)]
 Features = Annotated[list[Finite], Meta(min_length=1, max_length=D_MAX)]
 """(d,) one trajectory's normalised features."""
-AnswerWord = Literal["A", "B", "equal"]
-"""An answer as the file (and the screen) spells it."""
 Mode = Literal["run", "study"]
 Learn = Literal["learn"]
 
@@ -67,7 +65,7 @@ class Record(Struct, frozen=True, forbid_unknown_fields=True):
     """A part of the session file: immutable, no field it does not declare."""
 
 
-class Posterior(Record):
+class Posterior(Record, frozen=True):
     """Posterior samples as stored (after an answer, or the prior)."""
 
     w: Annotated[list[Features], Meta(min_length=1, max_length=options.SAMPLES_MAX)]
@@ -89,7 +87,7 @@ class Posterior(Record):
         return len(self.w[0])
 
 
-class PoolInfo(Record):
+class PoolInfo(Record, frozen=True):
     """The pool the questions come from (its fingerprint is checked against this machine's)."""
 
     scene: Text
@@ -98,7 +96,7 @@ class PoolInfo(Record):
     fingerprint: Text
 
 
-class PCG64State(Record):
+class PCG64State(Record, frozen=True):
     state: Annotated[int, Meta(ge=0)]
     inc: Annotated[int, Meta(ge=0)]
 
@@ -107,7 +105,7 @@ class PCG64State(Record):
             raise ValueError("a PCG64 state must be below 2**128")
 
 
-class RngState(Record):
+class RngState(Record, frozen=True):
     """numpy's `PCG64.state`: resuming from it draws exactly what the session would have."""
 
     bit_generator: Literal["PCG64"]
@@ -126,7 +124,7 @@ class RngState(Record):
         return out
 
 
-class Finished(Record):
+class Finished(Record, frozen=True):
     """The end of a session."""
 
     reason: Annotated[str, Meta(max_length=2000)]
@@ -135,7 +133,7 @@ class Finished(Record):
     """Answers when it ended."""
 
 
-class ConfigDoc(Record):
+class ConfigDoc(Record, frozen=True):
     """`SessionConfig` as stored (ranges from easyq_tui.options; delta a number or "learn")."""
 
     scene: Text
@@ -152,7 +150,7 @@ class ConfigDoc(Record):
     mode: Mode
 
 
-class QueryDoc(Record):
+class QueryDoc(Record, frozen=True):
     """An answered question as the file holds it (see `QueryRecord`)."""
 
     number: Annotated[int, Meta(ge=1)]
@@ -286,7 +284,7 @@ class SessionRecord:
         return doc
 
 
-class DocumentV1(Record):
+class DocumentV1(Record, frozen=True):
     """A version-1 file: one JSON document."""
 
     schema: Literal["easyq.session"]
@@ -303,7 +301,7 @@ class DocumentV1(Record):
     finished: Finished | None
 
 
-class HeaderV2(Record):
+class HeaderV2(Record, frozen=True):
     """Line 1 of a version-2 file."""
 
     schema: Literal["easyq.session"]
@@ -317,25 +315,25 @@ class HeaderV2(Record):
     crc: str = ""
 
 
-class Event(Record, tag_field="event"):
+class Event(Record, frozen=True, tag_field="event"):
     at: Text
 
 
-class AnswerEvent(Event, tag="answer"):
+class AnswerEvent(Event, frozen=True, tag="answer"):
     """An answered question (with the learner's posterior after it)."""
 
     query: QueryDoc | None = None
     crc: str = ""
 
 
-class UndoEvent(Event, tag="undo"):
+class UndoEvent(Event, frozen=True, tag="undo"):
     """The last answer (question `number`) taken back."""
 
     number: Annotated[int, Meta(ge=1)] = 1
     crc: str = ""
 
 
-class ExtraEvent(Event, tag="extra"):
+class ExtraEvent(Event, frozen=True, tag="extra"):
     """Items added to answer `number` (the last one), e.g. the study's questionnaire."""
 
     number: Annotated[int, Meta(ge=1)] = 1
@@ -343,14 +341,14 @@ class ExtraEvent(Event, tag="extra"):
     crc: str = ""
 
 
-class MetaEvent(Event, tag="meta"):
+class MetaEvent(Event, frozen=True, tag="meta"):
     """Session-level data merged into `meta` (the study's participant, ranking, rating)."""
 
     items: dict[str, Any] = {}
     crc: str = ""
 
 
-class FinishEvent(Event, tag="finish"):
+class FinishEvent(Event, frozen=True, tag="finish"):
     """The session ended (or, with `finished` null, was reopened)."""
 
     finished: Finished | None = None

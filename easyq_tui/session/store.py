@@ -17,7 +17,7 @@ import re
 import stat
 import zlib
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import msgspec
 from msgspec import Struct
@@ -46,7 +46,7 @@ from easyq_tui.session.records import (
 )
 from easyq_tui.vocab import Learned
 
-VERSION = 2
+VERSION: Literal[2] = 2
 """The version written; versions 1 and 2 are read."""
 MAX_BYTES = 256 * 2**20
 """A session file larger than this is refused unread (200 answers of 100 samples are ~2 MB)."""

@@ -14,10 +14,11 @@ import numpy as np
 from easyq_tui import session as store
 from easyq_tui.engine import SessionConfig
 from easyq_tui.study import META_KEY, STUDY_METHODS
+from easyq_tui.vocab import Answer, Method
 
 
-def _posterior(d: int) -> store.PosteriorRecord:
-    return store.PosteriorRecord(w=np.full((2, d), 0.1).tolist())
+def _posterior(d: int) -> store.Posterior:
+    return store.Posterior(w=np.full((2, d), 0.1).tolist())
 
 
 def write_study_session(
@@ -46,19 +47,19 @@ def write_study_session(
     n = len(methods)
     config = SessionConfig(scene=scene, methods=STUDY_METHODS, query_type="strict",
                            schedule=tuple(methods), max_questions=n, mode="study", pool_size=100)
-    rng_state = np.random.Generator(np.random.PCG64(0)).bit_generator.state
+    rng_state = store.RngState.of(np.random.Generator(np.random.PCG64(0)).bit_generator.state)
     record = store.SessionRecord(
-        config=config.to_json(),
-        pool={"scene": scene, "size": 100, "seed": 0, "fingerprint": "test"},
+        config=config,
+        pool=store.PoolInfo(scene=scene, size=100, seed=0, fingerprint="test"),
         rng=rng_state,
         prior={m: _posterior(d) for m in STUDY_METHODS},
     )
     for k, (m, e, t) in enumerate(zip(methods, easy, distinguish, strict=True)):
         extra = {} if e is None else {"easy": int(e), "distinguish": bool(t)}
         record.queries.append(store.QueryRecord(
-            number=k + 1, learner=m, method=m, pair=(2 * k, 2 * k + 1),
+            number=k + 1, learner=Method(m), method=Method(m), pair=(2 * k, 2 * k + 1),
             features_a=[0.0] * d, features_b=[1.0] * d, weak=False, info_gain=0.5, value=0.5,
-            probs={"A": 0.5, "B": 0.5}, cost=0.1, stop_value=0.4, answer="A", seconds=2.0,
+            probs={"A": 0.5, "B": 0.5}, cost=0.1, stop_value=0.4, answer=Answer.A, seconds=2.0,
             timestamp=store.now(), posterior=_posterior(d), rng=rng_state, extra=extra,
         ))
     study = {"participant": participant, "seed": 1}

@@ -116,7 +116,7 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
     doc = record.to_json()
     assert [q.method for q in record.queries] == list(schedule)
     assert [q.learner for q in record.queries] == list(schedule)
-    assert [(q.answer, q.extra["easy"], q.extra["distinguish"]) for q in record.queries] == [
+    assert [(q.answer.word, q.extra["easy"], q.extra["distinguish"]) for q in record.queries] == [
         ("A", 6, True), ("B", 2, False), ("A", 7, True), ("B", 3, False)]
     assert all(q.seconds >= 0 and q.extra["items_seconds"] >= 0 for q in record.queries)
     meta = doc["meta"]["study"]
@@ -168,7 +168,7 @@ async def test_resume_mid_study_continues_at_the_items(tmp_path: Path) -> None:
         await pilot.press("q")  # leave at the final question
     saved = store.load(path)
     assert [q.extra.get("easy") for q in saved.queries] == [5, 4, 6, 6]
-    assert [q.method for q in saved.queries] == list(saved.config["schedule"])
+    assert [q.method for q in saved.queries] == list(saved.config.schedule)
     resumed = LoopSession.open(path)
     assert study.next_step(resumed, ranking=False).kind == "final"
     app = _app(resumed, ranking=False)
@@ -227,9 +227,9 @@ async def test_undo_debounce_and_a_scene_without_the_final_pair(tmp_path: Path, 
         await _until(pilot, lambda: isinstance(app.screen, DoneScreen), "the end")
     assert app.steps == ["question", "final", "done"]
     saved = store.load(path)
-    assert [(q.answer, q.extra["easy"]) for q in saved.queries] == [("B", 1), ("A", 4)]
+    assert [(q.answer.word, q.extra["easy"]) for q in saved.queries] == [("B", 1), ("A", 4)]
     final = saved.meta["study"]["final"]
     assert "not tractable" in final["skipped"] and final["rating"] is None
-    assert saved.finished["reason"] == "study complete"
+    assert saved.finished.reason == "study complete"
     assert main(["analyze", str(path), "--out", str(tmp_path / "figs")]) == 0
     assert "n = 0" in capsys.readouterr().out

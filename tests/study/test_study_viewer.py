@@ -46,5 +46,5 @@ async def test_browser_buttons_answer_and_the_final_pair_is_shown(tmp_path: Path
         client.close()
         viewer.stop()
     saved = store.load(path)
-    assert [q.answer for q in saved.queries] == ["B", "A"]
+    assert [q.answer.word for q in saved.queries] == ["B", "A"]
     assert saved.meta["study"]["final"]["rating"] == 7

@@ -153,7 +153,7 @@ def test_the_corpus_files_are_valid_before_they_are_broken(answered, tmp_path: P
         path = tmp_path / f"v{version}.json"
         path.write_bytes(data)
         session = LoopSession.open(path, read_only=True)
-        assert [q.answer for q in session.records] == ["A", "equal", "B"]
+        assert [q.answer.word for q in session.records] == ["A", "equal", "B"]
 
 
 def test_special_files_are_refused_at_once(tmp_path: Path, capsys) -> None:

@@ -28,7 +28,7 @@ def saved_answers(session: LoopSession) -> list[str]:
     """The answers in the session file on disk (not the object in memory)."""
     from easyq_tui import session as store
 
-    return [q.answer for q in store.load(session.path).queries]
+    return [q.answer.word for q in store.load(session.path).queries]
 
 
 async def answer(pilot, *keys: str) -> None:
@@ -147,7 +147,7 @@ async def test_quit_saves_and_resume_asks_the_same_question(new_session) -> None
         await pilot.pause()
     assert app.return_code == 0
     resumed = LoopSession.open(session.path)
-    assert [r.answer for r in resumed.records] == ["A", "B"]
+    assert [r.answer.word for r in resumed.records] == ["A", "B"]
     app = make_app(resumed)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)

@@ -69,7 +69,7 @@ def test_a_second_easyq_is_refused_while_the_first_runs(tmp_path: Path, easyq_en
         while first.alive():
             time.sleep(0.05)
         resumed = LoopSession.open(path)
-        assert [r.answer for r in resumed.records] == ["A", "B"]
+        assert [r.answer.word for r in resumed.records] == ["A", "B"]
         resumed.close()
     finally:
         first.close()
@@ -122,7 +122,7 @@ def test_sessions_started_in_the_same_second_get_their_own_files(sessions_dir, m
     for s in (first, second, third):
         s.answer("A")
         s.close()
-        assert [q.answer for q in store.load(s.path).queries] == ["A"]
+        assert [q.answer.word for q in store.load(s.path).queries] == ["A"]
 
 
 def test_two_processes_started_together_never_share_a_file(tmp_path: Path, sessions_dir) -> None:
@@ -138,7 +138,7 @@ def test_two_processes_started_together_never_share_a_file(tmp_path: Path, sessi
     assert all(p.returncode == 0 for p in procs)
     assert len(set(paths)) == 3
     for p in paths:
-        assert [q.answer for q in store.load(Path(p)).queries] == ["A"]
+        assert [q.answer.word for q in store.load(Path(p)).queries] == ["A"]
 
 
 # ---- leftovers of a kill -----------------------------------------------------------------------
@@ -245,7 +245,7 @@ def test_a_busy_file_is_refused_before_anything_is_read(sessions_dir) -> None:
     other.answer("B")
     with pytest.raises(SessionError, match="changed on disk"):
         session.answer("A")
-    assert [q.answer for q in store.load(session.path).queries] == ["A", "B"]
+    assert [q.answer.word for q in store.load(session.path).queries] == ["A", "B"]
     other.close()
     session.close()
     with pytest.raises(EasyqError, match="closed"):

@@ -97,7 +97,7 @@ def easyq_command(env: dict[str, str], *args: str) -> str:
 def answers_on_disk(path: Path) -> list[str]:
     from easyq_tui import session as store
 
-    return [q.answer for q in store.load(path).queries]
+    return [q.answer.word for q in store.load(path).queries]
 
 
 TINY_FLAGS = ("--no-viewer", "--scene", "lds", "--pool", "40", "--seed", "0")
@@ -161,4 +161,4 @@ def test_sigkill_loses_no_answer_and_resumes_the_same_question(
     while terminal.alive():
         time.sleep(0.05)
     after = LoopSession.open(path)  # never half-written: the old file or the new one
-    assert [r.answer for r in after.records] in (["A", "B", "equal"], ["A", "B", "equal", "B"])
+    assert [r.answer.word for r in after.records] in (["A", "B", "equal"], ["A", "B", "equal", "B"])

@@ -38,7 +38,7 @@ async def test_browser_click_answers_and_finish_shows_the_best(new_session) -> N
             await asyncio.to_thread(client.click, viewer.gui["B"]._impl.uuid)
             await until(pilot, lambda: len(session.records) == 1, "the click was recorded")
             await settle(pilot)
-            assert session.records[0].answer == "B"
+            assert session.records[0].answer.word == "B"
             assert app.screen.question.number == 2
             await pilot.press("r")  # replay in the viewer: no error, nothing answered
             await pilot.press("s")
@@ -47,4 +47,4 @@ async def test_browser_click_answers_and_finish_shows_the_best(new_session) -> N
             assert "3D view" in text_of(pilot, "#best")
         finally:
             await asyncio.to_thread(client.close)
-    assert [r.answer for r in session.records] == ["B"]
+    assert [r.answer.word for r in session.records] == ["B"]

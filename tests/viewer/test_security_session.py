@@ -102,5 +102,5 @@ async def test_refused_clients_leave_the_app_and_the_file_unchanged(tmp_path, mo
             await settle(pilot)
         finally:
             await asyncio.to_thread(client.close)
-        assert session.records[0].answer == "B"
+        assert session.records[0].answer.word == "B"
         assert key not in path.read_text()

@@ -50,7 +50,7 @@ def record_text(record: Any) -> str:
     if record.weak:
         predicted += f"  equal {percent(probs.get('equal', 0.0))}"
     return (
-        f"Answer: [b]{ANSWER_WORDS.get(record.answer, record.answer)}[/b] ({record.seconds:.1f} s) · "
+        f"Answer: [b]{ANSWER_WORDS.get(str(record.answer), record.answer)}[/b] ({record.seconds:.1f} s) · "
         f"{record.info_gain:.2f} bits · predicted {predicted}"
     )
 
