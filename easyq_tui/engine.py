@@ -208,6 +208,8 @@ class LoopSession:
         try:
             record = store.load(path)  # the config too is checked, the scene known
             config = record.config
+            if config.mode == "study":
+                _check_study_data(record, path)
             d = scenes.load(config.scene).d
             if store.dimension(record) != d:
                 raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
@@ -479,6 +481,22 @@ class LoopSession:
             if index not in self._rollouts:
                 self._rollouts[index] = self.scene.rollout(self.pool.controls[index])
             return self._rollouts[index]
+
+
+def _check_study_data(record: SessionRecord, path: Path) -> None:
+    """The study's data and items decode as `session.items` types (before a pool is built).
+
+    Raises:
+        SessionError: one line naming the file and the bad field.
+    """
+    from easyq_tui.session import items
+
+    try:
+        items.read_meta(record.meta)
+        for q in record.queries:
+            items.read_items(q.extra, q.number)
+    except SessionError as exc:
+        raise SessionError(f"{path}: {exc}") from None
 
 
 def _check_folder(path: Path) -> None:
