@@ -11,6 +11,7 @@ import pytest
 from easyq_tui import session as store
 from easyq_tui.engine import LoopSession, SessionConfig
 from easyq_tui.errors import EasyqError, SessionError
+from easyq_tui.vocab import CostKind, Known, Learned, Method, QueryType
 
 SMALL = dict(scene="lds", pool_size=30, seed=3, n_samples=40)
 
@@ -146,6 +147,35 @@ def test_bad_config_is_one_line() -> None:
         SessionConfig(scene="lds", methods=("telepathy",))
     with pytest.raises(EasyqError, match="unknown scene"):
         SessionConfig(scene="moon")
+    # the file's ranges hold for a config made in Python too (one place: records.ConfigDoc)
+    for bad, where in ((dict(pool_size=1), "pool_size"), (dict(delta=1e308), "delta"),
+                       (dict(cost=float("nan")), "cost"), (dict(seed=-1), "seed"),
+                       (dict(n_samples=True), "n_samples"), (dict(max_questions=0), "max_questions")):
+        with pytest.raises(EasyqError, match=rf"bad config: .* at `\$\.{where}`") as exc:
+            SessionConfig(scene="lds", **bad)
+        assert "\n" not in str(exc.value)
+    with pytest.raises(EasyqError, match="needs delta > 0"):
+        SessionConfig(scene="lds", delta=0.0)
+    with pytest.raises(EasyqError, match="a number or 'learn'"):
+        SessionConfig(scene="lds", delta="lots")
+
+
+def test_config_spellings_are_parsed_once_into_typed_values() -> None:
+    config = SessionConfig(scene="lds", methods=["volume", "information"], query_type="strict",
+                           delta="learn", cost_kind="interpretability", pool_size=np.int64(40),
+                           schedule=("information", "volume"))
+    assert config.methods == (Method.VOLUME, Method.INFORMATION)
+    assert all(type(m) is Method for m in (*config.methods, *config.schedule))
+    assert config.query_type is QueryType.STRICT and config.cost_kind is CostKind.INTERPRETABILITY
+    assert config.delta == Learned() and type(config.pool_size) is int
+    assert SessionConfig(scene="lds", delta=2).delta == Known(2.0)
+    learner = config.learner_config("volume")
+    assert (learner.method, learner.delta, learner.cost_kind) == (
+        Method.VOLUME, Learned(), CostKind.INTERPRETABILITY)
+    # what the file stores, and back
+    doc = config.to_json()
+    assert doc["delta"] == "learn" and list(doc["methods"]) == ["volume", "information"]
+    assert SessionConfig.of(config.to_doc()) == config
 
 
 def test_new_session_in_a_missing_folder_is_refused(tmp_path: Path) -> None:
