@@ -11,7 +11,8 @@ first save.
 - `records`: the typed records (frozen msgspec Structs), which are the file's schema;
 - `config`: `SessionConfig`, what a session asks and how;
 - `items`: what the study stores in a session (its per-answer items and its data);
-- `store`: strict loading, the version-2 lines, append and create;
+- `read`: strict loading, and the session's consistency;
+- `store`: the version-2 lines, append and create;
 - `lock`: one writer per file.
 
 Callers import this package (`from easyq_tui import session as store`): it names all of them.
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 from easyq_tui.session.config import SessionConfig
 from easyq_tui.session.lock import SessionBusy, SessionLock, lock_path, remove_stale_temporaries
+from easyq_tui.session.read import MAX_BYTES, VERSION, check, dimension, load, parse, read_bytes
 from easyq_tui.session.records import (
     D_MAX,
     FLOAT_MAX,
@@ -37,21 +39,14 @@ from easyq_tui.session.records import (
     now,
 )
 from easyq_tui.session.store import (
-    MAX_BYTES,
-    VERSION,
     answer_line,
     append,
-    check,
     create,
-    dimension,
     encode,
     extra_line,
     finish_line,
     header_line,
-    load,
     meta_line,
-    parse,
-    read_bytes,
     save,
     undo_line,
 )
