@@ -9,6 +9,9 @@ asked.
 
 One learner (a posterior) per method: `easyq run` has one; the study has two, each learning
 only from the questions it chose (`SessionConfig.schedule` says which learner asks question k).
+
+Over 400 lines because creating, opening, answering, undoing and closing a session share one
+lock, one file and one record; the schema, the file I/O and the config are in `session/`.
 """
 
 from __future__ import annotations

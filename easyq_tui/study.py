@@ -13,6 +13,9 @@ The study writes into the session through `LoopSession.annotate_last` (per quest
 `LoopSession.set_meta` (a `session.items.StudyMeta` under ``study``: participant, seed, feature
 ranking, the final pair and its rating), each checked against those typed records before it is
 saved, and read back strictly. `easyq_tui.analyze` reads those keys back.
+
+Over 400 lines because the final pair's optimisation is kept with the steps that use it; its
+records are in `session/items.py`.
 """
 
 from __future__ import annotations
