@@ -83,6 +83,8 @@ class StudyMeta(Record, frozen=True):
     feature_ranking: list[Annotated[int, Meta(ge=0)]] | None | UnsetType = UNSET
     """The participant's order of the features, most important first (indices)."""
     feature_ranking_names: list[Text] | None | UnsetType = UNSET
+    ranking_seconds: NonNegative | None | UnsetType = UNSET
+    """Time taken to rank the features."""
     final: FinalPair | None | UnsetType = UNSET
 
 
