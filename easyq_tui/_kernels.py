@@ -36,8 +36,13 @@ def _softplus(z: float) -> float:
 
 
 @njit(cache=True)
-def _log_density(th, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001, ANN202
-    """Unnormalised log posterior of one theta = [w (d), delta?, log beta?]."""
+def _log_density(th, psi, answers, weak, layout, fixed, bounds, sets, set_sizes):  # noqa: ANN001, ANN202
+    """Unnormalised log posterior of one theta = [w (d), delta?, log beta?].
+
+    Pairwise answers come as (psi, answers, weak); answers to questions of K options (best of K,
+    or one stage of a ranking: Plackett-Luce) as choice sets: sets[t, :set_sizes[t]] are the
+    (k - 1, d) differences Phi(other) - Phi(chosen), whose term is -log(1 + sum_k e^{beta w.D_k}).
+    """
     d = layout[0]
     r2 = 0.0
     for i in range(d):
@@ -78,22 +83,39 @@ def _log_density(th, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001
             total -= _softplus(dk + x)
         else:
             total += log_e - _softplus(dk - x) - _softplus(dk + x)
+    for t in range(set_sizes.shape[0]):
+        top = 0.0
+        for k in range(set_sizes[t]):
+            x = 0.0
+            for i in range(d):
+                x += sets[t, k, i] * th[i]
+            if x * beta > top:
+                top = x * beta
+        acc = math.exp(-top)
+        for k in range(set_sizes[t]):
+            x = 0.0
+            for i in range(d):
+                x += sets[t, k, i] * th[i]
+            acc += math.exp(x * beta - top)
+        total -= top + math.log(acc)
     return total
 
 
 @njit(cache=True)
-def log_posterior(theta, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001, ANN201
+def log_posterior(theta, psi, answers, weak, layout, fixed, bounds, sets, set_sizes):  # noqa: ANN001, ANN201
     """(S,) unnormalised log posterior of each row of theta (S, p)."""
     out = np.empty(theta.shape[0])
     for s in range(theta.shape[0]):
-        out[s] = _log_density(theta[s], psi, answers, weak, layout, fixed, bounds)
+        out[s] = _log_density(theta[s], psi, answers, weak, layout, fixed, bounds, sets,
+                              set_sizes)
     return out
 
 
 # Serial on purpose: an update is a few ms of work, and on a shared 2-core machine parallel
 # threads that wait for each other were 5x slower than one thread (measured: 250 vs 47 ms).
 @njit(cache=True)
-def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  # noqa: ANN001, ANN201
+def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds, sets,  # noqa: ANN001, ANN201
+              set_sizes):
     """Random-walk Metropolis on every chain (row of theta), in place.
 
     Args:
@@ -112,7 +134,7 @@ def mh_chains(theta, lp, z, log_u, psi, answers, weak, layout, fixed, bounds):  
         for s in range(z.shape[0]):
             for i in range(p):
                 prop[i] = theta[ch, i] + z[s, ch, i]
-            lq = _log_density(prop, psi, answers, weak, layout, fixed, bounds)
+            lq = _log_density(prop, psi, answers, weak, layout, fixed, bounds, sets, set_sizes)
             if log_u[s, ch] < lq - lp[ch]:
                 for i in range(p):
                     theta[ch, i] = prop[i]

@@ -194,6 +194,7 @@ def sample_posterior(
     beta: float | str = 1.0,
     config: SamplerConfig = SamplerConfig(),
     init: Samples | None = None,
+    sets: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Samples:
     """Samples of P(w (, delta, beta) | answers).
 
@@ -208,6 +209,9 @@ def sample_posterior(
         init: optional earlier samples (e.g. the posterior before the last answer) to start the
             chains from: the importance-resampling start is skipped, and config.warm_steps
             replace config.steps after the burn-in.
+        sets: answers to questions of K options, as `k_way.pack(...)` makes them: (T, K - 1, d)
+            differences Phi(other) - Phi(chosen) and (T,) how many of each row are used (best
+            of K is one term, a ranking of K is K - 1 terms: Plackett-Luce).
 
     Returns:
         Samples with w (M, d) and delta/beta (M,) when learned.
@@ -222,6 +226,8 @@ def sample_posterior(
     weak = np.ascontiguousarray(weak, dtype=np.bool_)
     _check(psi, answers, weak)
     numerics.check_finite(psi, "psi")
+    d = psi.shape[1]
+    set_diffs, set_sizes = _sets(sets, d)
     learn_delta, delta0 = _param(delta, "delta")
     learn_beta, beta0 = _param(beta, "beta")
     if not learn_delta:
@@ -234,9 +240,8 @@ def sample_posterior(
     _check_config(config)
     if init is not None:
         numerics.check_finite(init.w, "init.w")
-    d = psi.shape[1]
     m = config.n_samples
-    if len(psi) == 0:
+    if len(psi) == 0 and len(set_sizes) == 0:
         return prior_samples(d, rng, config, learn_delta=learn_delta, learn_beta=learn_beta)
 
     bounds = np.array([config.delta_max, np.log(config.beta_min), np.log(config.beta_max)])
@@ -244,7 +249,8 @@ def sample_posterior(
     fixed = np.array([delta0, beta0])
 
     def log_target(theta: np.ndarray) -> np.ndarray:
-        return _kernels.log_posterior(theta, psi, answers, weak, layout, fixed, bounds)
+        return _kernels.log_posterior(theta, psi, answers, weak, layout, fixed, bounds,
+                                      set_diffs, set_sizes)
 
     if init is None:
         cand = _draw_prior(m * config.init_factor, d, rng, learn_delta, learn_beta, config)
@@ -263,14 +269,31 @@ def sample_posterior(
     while done < config.burn_in:
         n = min(config.adapt_every, config.burn_in - done)
         chol = _proposal(theta, scale)
-        acc = _run(theta, lp, chol, n, rng, psi, answers, weak, layout, fixed, bounds)
+        acc = _run(theta, lp, chol, n, rng, psi, answers, weak, layout, fixed, bounds,
+                   set_diffs, set_sizes)
         # Robbins-Monro style nudge of the step size toward ~30% acceptance.
         if np.isfinite(acc):
             scale *= float(np.exp(acc - 0.3))
         done += n
     chol = _proposal(theta, scale)
-    acc = _run(theta, lp, chol, steps, rng, psi, answers, weak, layout, fixed, bounds)
+    acc = _run(theta, lp, chol, steps, rng, psi, answers, weak, layout, fixed, bounds,
+               set_diffs, set_sizes)
     return _unpack(theta, d, learn_delta, learn_beta, float(acc))
+
+
+def _sets(sets: tuple[np.ndarray, np.ndarray] | None, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """The K-way answers as contiguous (T, K - 1, d) float64 and (T,) int64, checked."""
+    if sets is None:
+        return np.zeros((0, 1, d)), np.zeros(0, dtype=np.int64)
+    diffs = np.ascontiguousarray(sets[0], dtype=np.float64)
+    sizes = np.ascontiguousarray(sets[1], dtype=np.int64)
+    if diffs.ndim != 3 or diffs.shape[2] != d or sizes.shape != (len(diffs),):
+        raise EasyqError(f"choice sets must be (T, K - 1, {d}) and (T,), got {diffs.shape} "
+                         f"and {sizes.shape}")
+    if sizes.size and (sizes.min() < 1 or sizes.max() > diffs.shape[1]):
+        raise EasyqError("each choice set has 1 to K - 1 other options")
+    numerics.check_finite(diffs, "choice sets")
+    return diffs, sizes
 
 
 def _proposal(theta: np.ndarray, scale: float) -> np.ndarray:

@@ -48,7 +48,8 @@ def test_kernel_log_posterior_matches_numpy() -> None:
                             rng.uniform(-2, 2, (50, 1))], axis=1)
     theta[0, :3] = [0.9, 0.9, 0.0]                # outside the ball
     lp = _kernels.log_posterior(theta, psi, answers, weak, np.array([3, 1, 1]),
-                                np.array([0.0, 1.0]), np.array([3.0, np.log(0.1), np.log(10.0)]))
+                                np.array([0.0, 1.0]), np.array([3.0, np.log(0.1), np.log(10.0)]),
+                                np.zeros((0, 1, 3)), np.zeros(0, np.int64))
     ref = log_likelihood(theta[:, :3] @ psi.T, answers, weak, theta[:, 3], np.exp(theta[:, 4]))
     assert lp[0] == -np.inf
     np.testing.assert_allclose(lp[1:], ref[1:], rtol=1e-10)
