@@ -1,12 +1,15 @@
-"""Figures of the simulated experiments, in the paper's style (matplotlib Agg; the only plotting module).
+"""Figures of the simulated experiments, in the paper's style (matplotlib Agg).
 
-Every function takes run records (see `easyq_tui.simulate.run_one`) or summaries and writes one PNG.
+Every function takes run records (`simulate.results.RunRecord`) or stopping outcomes and writes
+one PNG; `experiment_figures` draws the ones an experiment's command writes. Only the commands
+import this module (the simulation never draws).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -14,13 +17,24 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from easyq_tui.simulate import condition_label, group  # noqa: E402
+from easyq_tui.simulate.analysis import (  # noqa: E402
+    Condition,
+    condition_label,
+    group,
+    stopping_outcomes,
+)
+from easyq_tui.simulate.results import AnyRecord  # noqa: E402
+from easyq_tui.simulate.spec import Variant  # noqa: E402
+from easyq_tui.vocab import Experiment, Method, QueryType  # noqa: E402
 
-COLORS = {"information": "tab:blue", "volume": "tab:red", "random": "tab:gray"}
-STYLES = {("strict", ""): "-", ("weak", ""): "--", ("weak", "use"): "--", ("weak", "discard"): "-.",
-          ("weak", "known"): "--", ("weak", "learn"): ":"}
-VARIANT_COLORS = {("strict", ""): "tab:green", ("weak", "known"): "tab:blue",
-                  ("weak", "learn"): "tab:purple"}
+_S, _W = QueryType.STRICT, QueryType.WEAK
+COLORS = {Method.INFORMATION: "tab:blue", Method.VOLUME: "tab:red", Method.RANDOM: "tab:gray"}
+STYLES = {(_S, Variant.NONE): "-", (_W, Variant.NONE): "--", (_W, Variant.USE): "--",
+          (_W, Variant.DISCARD): "-.", (_W, Variant.KNOWN): "--", (_W, Variant.LEARN): ":"}
+"""Line style by (query type, variant): strict solid, weak dashed, discard dash-dot, learned
+delta dotted."""
+VARIANT_COLORS = {(_S, Variant.NONE): "tab:green", (_W, Variant.KNOWN): "tab:blue",
+                  (_W, Variant.LEARN): "tab:purple"}
 
 
 SCENE_TITLES = {"lds": "LDS", "driver": "Driver", "tosser": "Tosser", "fetch": "Fetch"}
@@ -32,26 +46,26 @@ def scene_title(scene: str) -> str:
     return SCENE_TITLES.get(scene, scene.capitalize())
 
 
-def _scenes(runs: Sequence[dict]) -> list[str]:
+def _scenes(runs: Sequence[AnyRecord]) -> list[str]:
     seen: list[str] = []
     for r in runs:
-        if r["scene"] not in seen:
-            seen.append(r["scene"])
+        if r.scene not in seen:
+            seen.append(r.scene)
     return seen
 
 
-def _axes(n: int, rows: int = 1, height: float = 3.2):
+def _axes(n: int, rows: int = 1, height: float = 3.2) -> tuple[Any, Any]:
     fig, axes = plt.subplots(rows, n, figsize=(3.6 * n, height * rows), squeeze=False)
     return fig, axes
 
 
-def _color(key: tuple, by_variant: bool) -> str:
+def _color(key: Condition, by_variant: bool) -> str:
     if by_variant:
-        return VARIANT_COLORS.get((key[2], key[3]), "k")
-    return COLORS.get(key[1], "k")
+        return VARIANT_COLORS.get((key.query_type, key.variant), "k")
+    return COLORS.get(key.method, "k")
 
 
-def alignment_figure(runs: Sequence[dict], path: str | Path, *, title: str = "",
+def alignment_figure(runs: Sequence[AnyRecord], path: str | Path, *, title: str = "",
                      by_variant: bool = False) -> Path:
     """Alignment m (mean ± standard error over users) against question number, one panel per scene.
 
@@ -72,14 +86,14 @@ def alignment_figure(runs: Sequence[dict], path: str | Path, *, title: str = "",
     fig, axes = _axes(len(scenes))
     for ax, scene in zip(axes[0], scenes, strict=True):
         for key, rs in groups.items():
-            if key[0] != scene:
+            if key.scene != scene:
                 continue
-            m = np.array([[r["prior_alignment"], *r["alignment"]] for r in rs])
+            m = np.array([[r.prior_alignment, *r.alignment] for r in rs])
             mean = m.mean(axis=0)
             se = m.std(axis=0, ddof=1) / np.sqrt(len(m)) if len(m) > 1 else np.zeros_like(mean)
             x = np.arange(m.shape[1])
             color = _color(key, by_variant)
-            ax.plot(x, mean, STYLES.get((key[2], key[3]), "-"), color=color,
+            ax.plot(x, mean, STYLES.get((key.query_type, key.variant), "-"), color=color,
                     label=condition_label(key))
             ax.fill_between(x, mean - se, mean + se, color=color, alpha=0.2, lw=0)
         ax.set_title(scene_title(scene))
@@ -94,7 +108,7 @@ def alignment_figure(runs: Sequence[dict], path: str | Path, *, title: str = "",
     return _save(fig, path)
 
 
-def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
+def wrong_figure(runs: Sequence[AnyRecord], path: str | Path) -> Path:
     """Wrong-answer ratio per question index (fraction of users answering wrong), per condition.
 
     The legend gives, per condition, the mean number of wrong answers and of About-Equal answers
@@ -112,12 +126,12 @@ def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
     fig, axes = _axes(len(scenes), height=4.6)
     for ax, scene in zip(axes[0], scenes, strict=True):
         for key, rs in groups.items():
-            if key[0] != scene:
+            if key.scene != scene:
                 continue
-            w = np.array([r["wrong"] for r in rs], float)
-            eq = np.mean([sum(r["about_equal"]) for r in rs])
+            w = np.array([r.wrong for r in rs], float)
+            eq = np.mean([sum(r.about_equal) for r in rs])
             x = np.arange(1, w.shape[1] + 1)
-            ax.plot(x, w.mean(axis=0), STYLES.get((key[2], key[3]), "-"), color=COLORS.get(key[1], "k"),
+            ax.plot(x, w.mean(axis=0), STYLES.get((key.query_type, key.variant), "-"), color=COLORS.get(key.method, "k"),
                     label=f"{condition_label(key)}: {w.sum(axis=1).mean():.1f} wrong, {eq:.1f} AE")
         ax.set_title(scene_title(scene))
         ax.set_xlabel("question number")
@@ -129,13 +143,13 @@ def wrong_figure(runs: Sequence[dict], path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def stopping_figure(results: dict[tuple[str, str], dict], path: str | Path) -> Path:
+def stopping_figure(results: dict[tuple[str, str], dict[str, np.ndarray]], path: str | Path) -> Path:
     """Cumulative active-learning reward (mean over test users) and histograms of the stopping
     question against the best stopping point in hindsight, one column per (scene, cost kind).
 
     Args:
         results: {(scene, label): outcome} with `reward` (U, n + 1), `asked` (U,) and `best` (U,),
-            as from `simulate.stopping_outcome`.
+            as from `simulate.analysis.stopping_outcomes`.
         path: the PNG to write.
 
     Returns:
@@ -167,7 +181,7 @@ def stopping_figure(results: dict[tuple[str, str], dict], path: str | Path) -> P
     return _save(fig, path)
 
 
-def pool_size_figure(runs: Sequence[dict], path: str | Path) -> Path:
+def pool_size_figure(runs: Sequence[AnyRecord], path: str | Path) -> Path:
     """The pool-size experiment: alignment m (mean ± standard error over users) against question
     number, one panel per scene and one colour per pool size N (strict solid, weak dashed), and a
     last panel with the median wall seconds per question against N.
@@ -181,21 +195,21 @@ def pool_size_figure(runs: Sequence[dict], path: str | Path) -> Path:
     """
     scenes = _scenes(runs)
     groups = group(runs)
-    sizes = sorted({r["pool_size"] for r in runs})
+    sizes = sorted({r.pool_size for r in runs})
     cmap = plt.get_cmap("viridis")
     colors = {n: cmap(0.85 * k / max(len(sizes) - 1, 1)) for k, n in enumerate(sizes)}
     fig, axes = _axes(len(scenes) + 1)
     for ax, scene in zip(axes[0], scenes, strict=False):
         for key, rs in groups.items():
-            if key[0] != scene:
+            if key.scene != scene:
                 continue
-            n = rs[0]["pool_size"]
-            m = np.array([[r["prior_alignment"], *r["alignment"]] for r in rs])
+            n = rs[0].pool_size
+            m = np.array([[r.prior_alignment, *r.alignment] for r in rs])
             mean = m.mean(axis=0)
             se = m.std(axis=0, ddof=1) / np.sqrt(len(m)) if len(m) > 1 else np.zeros_like(mean)
             x = np.arange(m.shape[1])
-            ax.plot(x, mean, STYLES.get((key[2], ""), "-"), color=colors[n],
-                    label=f"{key[1]} {key[2]}, N = {n} ({len(rs)} user{'s' if len(rs) > 1 else ''})")
+            ax.plot(x, mean, STYLES.get((key.query_type, Variant.NONE), "-"), color=colors[n],
+                    label=f"{key.method} {key.query_type}, N = {n} ({len(rs)} user{'s' if len(rs) > 1 else ''})")
             ax.fill_between(x, mean - se, mean + se, color=colors[n], alpha=0.15, lw=0)
         ax.set_title(scene)
         ax.set_xlabel("question number")
@@ -205,13 +219,13 @@ def pool_size_figure(runs: Sequence[dict], path: str | Path) -> Path:
     axes[0][0].set_ylabel("alignment m")
     ax = axes[0][-1]
     for scene in scenes:
-        for qt, marker in (("strict", "o"), ("weak", "s")):
-            pts = sorted((rs[0]["pool_size"], np.median(np.concatenate([r["seconds"] for r in rs])))
-                         for k, rs in groups.items() if k[0] == scene and k[2] == qt)
+        for qt, marker in ((_S, "o"), (_W, "s")):
+            pts = sorted((rs[0].pool_size, np.median(np.concatenate([r.seconds or [] for r in rs])))
+                         for k, rs in groups.items() if k.scene == scene and k.query_type == qt)
             if not pts:
                 continue
             ax.plot([n for n, _ in pts], [t for _, t in pts], marker=marker,
-                    ls=STYLES.get((qt, ""), "-"), label=f"{scene} {qt}")
+                    ls=STYLES.get((qt, Variant.NONE), "-"), label=f"{scene} {qt}")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xticks(sizes, [str(n) for n in sizes])
@@ -225,7 +239,31 @@ def pool_size_figure(runs: Sequence[dict], path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
+def experiment_figures(experiment: str, runs: Sequence[AnyRecord], out_dir: str | Path,
+                       n_train: int | None = None) -> list[Path]:
+    """The PNGs of one experiment's results, written into `out_dir`.
+
+    Args:
+        experiment: the experiment the runs belong to.
+        runs: its run records (at least one).
+        out_dir: the folder.
+        n_train: stopping: users with index < n_train tune epsilon (default: half).
+
+    Returns:
+        The paths written.
+    """
+    out = Path(out_dir)
+    if experiment == Experiment.POOL_SIZE:
+        return [pool_size_figure(runs, out / "pool-size.png")]
+    if experiment == Experiment.STOPPING:
+        return [stopping_figure(stopping_outcomes(runs, n_train), out / "stopping.png"),
+                alignment_figure(runs, out / "alignment.png", title="stopping runs")]
+    return [alignment_figure(runs, out / "alignment.png",
+                             by_variant=experiment == Experiment.UNKNOWN_DELTA),
+            wrong_figure(runs, out / "wrong.png")]
+
+
+def _save(fig: Any, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

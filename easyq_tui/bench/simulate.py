@@ -9,7 +9,6 @@ after a warm-up batch, as on a long-lived cluster. Every batch must return the s
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import time
@@ -29,13 +28,14 @@ def _specs(users: int, queries: int, pool: int) -> list:
 
 def _timed(specs: list, **where) -> tuple[float, str]:
     from easyq_tui import simulate
+    from easyq_tui.simulate import results
 
     t = time.perf_counter()
     out = simulate.execute(specs, **where)
     wall = time.perf_counter() - t
     if out.failed or len(out.runs) != len(specs):
         raise RuntimeError(f"benchmark batch failed: {out.failed[:1]}")
-    return wall, json.dumps(out.runs)
+    return wall, results.document_text({"runs": results.to_json(out.runs)})
 
 
 def _scaling(walls: dict[int, list[float]]) -> dict:

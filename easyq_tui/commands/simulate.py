@@ -3,23 +3,31 @@
 from __future__ import annotations
 
 import argparse
+from enum import StrEnum
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from easyq_tui.vocab import Experiment, Method, QueryType, names
+
+if TYPE_CHECKING:
+    from easyq_tui.simulate.results import AnyRecord
+    from easyq_tui.simulate.spec import RunSpec
 
 HELP = "Reproduce the paper's experiments with simulated users (local processes or Dask)."
-
-EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous", "pool-size")
+E = TypeVar("E", bound=StrEnum)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The experiment grid, the scale and the backend."""
     from easyq_tui import options
 
-    parser.add_argument("--experiment", default="alignment", choices=EXPERIMENTS,
+    parser.add_argument("--experiment", default=Experiment.ALIGNMENT.value, choices=names(Experiment),
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
                              "continuous, pool-size (does a bigger pool learn faster?)")
     parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
     parser.add_argument("--methods", default="information,volume,random",
-                        help="comma list of information, volume, random")
-    parser.add_argument("--query-type", default="strict,weak", help="comma list of strict, weak")
+                        help=f"comma list of {', '.join(names(Method))}")
+    parser.add_argument("--query-type", default="strict,weak",
+                        help=f"comma list of {', '.join(sorted(names(QueryType)))}")
     parser.add_argument("--users", type=options.positive(1_000_000, "a number of users"),
                         default=100, help="simulated users per condition")
     parser.add_argument("--queries", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
@@ -49,13 +57,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _names(text: str, valid: tuple[str, ...], what: str) -> list[str]:
     from easyq_tui.errors import EasyqError
 
-    names = [t.strip() for t in text.split(",") if t.strip()]
-    if not names:
+    given = [t.strip() for t in text.split(",") if t.strip()]
+    if not given:
         raise EasyqError(f"no {what} given (choose from {', '.join(valid)})")
-    for n in names:
+    for n in given:
         if n not in valid:
             raise EasyqError(f"unknown {what} '{n}' (choose from {', '.join(valid)})")
-    return list(dict.fromkeys(names))
+    return list(dict.fromkeys(given))
+
+
+def _words(text: str, enum: type[E], what: str, valid: tuple[str, ...] | None = None) -> list[E]:
+    """A comma list of an enum's spellings, checked, in the order given, without repeats."""
+    return [enum(n) for n in _names(text, valid or names(enum), what)]
 
 
 def _pools(text: str, experiment: str) -> int | list[int]:
@@ -82,17 +95,18 @@ def _pools(text: str, experiment: str) -> int | list[int]:
     return sizes if experiment == "pool-size" else sizes[0]
 
 
-def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]]:
+def _validate(args: argparse.Namespace) -> tuple[list[str], list[Method], list[QueryType]]:
     from easyq_tui import scenes as scenes_mod
     from easyq_tui.errors import EasyqError
+    from easyq_tui.simulate.spec import SCENES_OF
 
     # one int, or the pool-size experiment's list of ints, from here on
     args.pool = _pools(args.pool, args.experiment)
 
     all_scenes = tuple(scenes_mod.names())
     scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
-    methods = _names(args.methods, ("information", "volume", "random"), "method")
-    qtypes = _names(args.query_type, ("strict", "weak"), "query type")
+    methods = _words(args.methods, Method, "method")
+    qtypes = _words(args.query_type, QueryType, "query type", ("strict", "weak"))
     for name, value, low in (("--users", args.users, 1), ("--queries", args.queries, 1),
                              ("--samples", args.samples, 2)):
         if value < low:
@@ -101,8 +115,9 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
         raise EasyqError(f"--delta-prior-max must be a number in (0, 1e6), got {args.delta_prior_max}")
     if args.workers is not None and args.workers < 0:
         raise EasyqError(f"--workers must be 0 or more, got {args.workers}")
-    if args.experiment == "continuous" and not any(s in ("lds", "driver", "tosser") for s in scenes):
-        raise EasyqError("--experiment continuous runs on lds, driver and tosser only")
+    only = SCENES_OF.get(args.experiment)
+    if only is not None and not any(s in only for s in scenes):
+        raise EasyqError(f"--experiment {args.experiment} runs on {_and(only)} only")
     return scenes, methods, qtypes
 
 
@@ -136,20 +151,20 @@ def _main(args: argparse.Namespace) -> int:
         TimeRemainingColumn,
     )
 
-    from easyq_tui import simulate
+    from easyq_tui.simulate import backends, report, results, spec
 
     scenes, methods, qtypes = _validate(args)
     # a background job may start with SIGINT ignored; SIGTERM saves the finished runs too
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    specs = simulate.plan(args.experiment, scenes, methods, qtypes, args.users, args.queries,
-                          seed=args.seed, pool_size=args.pool, n_samples=args.samples,
-                          delta_prior_max=args.delta_prior_max)
+    specs = spec.plan(args.experiment, scenes, methods, qtypes, args.users, args.queries,
+                      seed=args.seed, pool_size=args.pool, n_samples=args.samples,
+                      delta_prior_max=args.delta_prior_max)
     reused, reused_meta = _load_resume(args.resume, args, specs) if args.resume else ({}, {})
     todo = [s for s in specs if s.key not in reused]
 
-    def merged(runs: list[dict]) -> list[dict]:
-        return simulate.in_plan_order(specs, {**reused, **{simulate.run_key(r): r for r in runs}})
+    def merged(runs: list[AnyRecord]) -> list[AnyRecord]:
+        return results.in_plan_order(specs, {**reused, **{r.key: r for r in runs}})
 
     console = Console(stderr=True)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
@@ -157,17 +172,18 @@ def _main(args: argparse.Namespace) -> int:
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=False) as bar:
-        if args.experiment != "continuous":
+        if args.experiment != Experiment.CONTINUOUS:
             for size in dict.fromkeys(s.pool_size for s in todo):
                 _build_pools(bar, {s.scene for s in todo if s.pool_size == size}, size,
                              args.seed, max(workers, 1))
         if reused:
             console.print(f"{len(reused)} of {len(specs)} runs kept from {args.resume}")
         task = bar.add_task(f"{args.experiment}: runs", total=len(todo))
-        outcome = simulate.execute(
+        outcome = backends.execute(
             todo, workers=workers, scheduler=args.scheduler,
             progress=_progress(bar, task, console),
-            checkpoint=lambda runs: _checkpoint(merged(runs), args.out, _settings(args)))
+            checkpoint=lambda runs: results.write_checkpoint(merged(runs), args.out,
+                                                             _settings(args)))
     wall = time.perf_counter() - start
     runs = merged(outcome.runs)
     # the runs are in memory now: a second Ctrl-C must not lose them while they are written
@@ -185,7 +201,11 @@ def _main(args: argparse.Namespace) -> int:
         # the command above (without --resume) makes the same runs in one go
         meta["resumed"] = dict(file=str(args.resume), runs=len(reused),
                                wall_seconds=reused_meta.get("wall_seconds"))
-    paths = simulate.write_outputs(runs, meta, args.out, args.json, figures=not outcome.interrupted)
+    paths = report.write_outputs(runs, meta, args.out, args.json)
+    if runs and not outcome.interrupted:  # after Ctrl-C: save fast, no figures
+        from easyq_tui import figures
+
+        paths += figures.experiment_figures(args.experiment, runs, args.out, n_train=args.users)
     # results.json now holds every finished run; the checkpoint would only be a stale copy
     (Path(args.out) / "partial.json").unlink(missing_ok=True)
     console.print(f"{len(runs)}/{len(specs)} runs ({len(outcome.runs)} new) in {wall:.0f} s "
@@ -198,7 +218,7 @@ def _main(args: argparse.Namespace) -> int:
     return 1 if outcome.failed else 0
 
 
-def _build_pools(bar, scenes: set[str], size: int, seed: int, workers: int) -> None:
+def _build_pools(bar: Any, scenes: set[str], size: int, seed: int, workers: int) -> None:
     """Build (or load from the cache) each pool once here, before the workers need it."""
     from easyq_tui.pool import load_pool
 
@@ -209,97 +229,34 @@ def _build_pools(bar, scenes: set[str], size: int, seed: int, workers: int) -> N
         bar.update(task, completed=size)
 
 
-def _checkpoint(runs: list[dict], out: str, settings: dict) -> None:
-    """Save the finished runs so far (out/partial.json), so a crash loses little (`--resume` it)."""
-    import json
-    from pathlib import Path
-
-    from easyq_tui.atomic import write_atomic
-    from easyq_tui.simulate import FORMAT
-
-    path = Path(out)
-    path.mkdir(parents=True, exist_ok=True)
-    doc = {"format": FORMAT, "meta": settings, "runs": runs}
-    write_atomic(path / "partial.json", json.dumps(doc, separators=(",", ":")).encode())
-
-
-# The settings every kept run must share with the command that resumes it.
-RESUME_SETTINGS = ("experiment", "seed", "queries", "pool", "samples")
-# A run record's settings beyond its key, which must equal its RunSpec's (the rest are results).
-RUN_SETTINGS = ("experiment", "queries", "pool_size", "n_samples")
-
-
-def _settings(args: argparse.Namespace) -> dict:
+def _settings(args: argparse.Namespace) -> dict[str, Any]:
+    """What a checkpoint records and a resumed file must share (`results.RESUME_SETTINGS`)."""
     return dict(experiment=args.experiment, seed=args.seed, queries=args.queries, pool=args.pool,
                 samples=args.samples)
 
 
-def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict]:
-    """The runs of an earlier results file that this command would make, by key, and its meta.
+def _load_resume(path: str, args: argparse.Namespace, specs: list[RunSpec]
+                 ) -> tuple[dict[Any, AnyRecord], dict[str, Any]]:
+    """The runs of an earlier results file that this command would make, by key, and its meta."""
+    from easyq_tui.simulate.results import load_resume
 
-    Every run in the file must belong to this command's plan with the same settings, so that
-    writing the merged results can never drop a saved run.
-    """
-    import gzip
-    import json
-    import zlib
-    from pathlib import Path
+    widen = "--users, --scene, --methods" + (", --pool" if args.experiment == Experiment.POOL_SIZE
+                                             else "") + " or --query-type"
+    return load_resume(path, _settings(args), specs, widen)
 
-    from easyq_tui.errors import EasyqError
-    from easyq_tui.simulate import FORMAT, RunSpec, run_key, run_problem
 
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise EasyqError(f"cannot read --resume {path}: {exc.strerror or exc}") from None
-    try:
-        if raw[:2] == b"\x1f\x8b":
-            raw = gzip.decompress(raw)
-        doc = json.loads(raw)
-    except (ValueError, EOFError, OSError, zlib.error):  # gzip.BadGzipFile is an OSError
-        raise EasyqError(f"--resume {path} is not JSON (or a damaged .gz)") from None
-    if not (isinstance(doc, dict) and doc.get("format") == FORMAT and isinstance(doc.get("runs"), list)
-            and isinstance(doc.get("meta"), dict)):
-        raise EasyqError(f"--resume {path} is not an easyq simulate results file ({FORMAT} with meta)")
-    meta, settings = doc["meta"], _settings(args)
-    for name in RESUME_SETTINGS:
-        if name == "pool" and args.experiment == "pool-size":
-            continue  # each run's own pool_size is checked against the plan below
-        if meta.get(name) != settings[name]:
-            flag = "--experiment" if name == "experiment" else f"--{name}"
-            raise EasyqError(f"--resume {path} was run with {flag} {meta.get(name)}, "
-                             f"this command has {flag} {settings[name]}")
-    planned = {s.key: s for s in specs}
-    kept: dict[tuple, dict] = {}
-    for run in doc["runs"]:
-        try:
-            key = run_key(run)
-            spec: RunSpec | None = planned.get(key)
-            same = spec is not None and all(run[f] == getattr(spec, f) for f in RUN_SETTINGS) \
-                and run.get("delta_prior_max", 3.0) == spec.delta_prior_max  # older files: 3
-        except (KeyError, TypeError):
-            raise EasyqError(f"--resume {path} holds a run without its settings") from None
-        name = " ".join(str(k) for k in key[:4] if k) + f" user {key[4]}"
-        if spec is None:
-            widen = "--users, --scene, --methods" + (", --pool" if args.experiment == "pool-size"
-                                                     else "") + " or --query-type"
-            raise EasyqError(f"--resume {path} holds runs this command would not make (first: "
-                             f"{name}); widen {widen}")
-        if not same:
-            raise EasyqError(f"--resume {path}: run {name} has other settings")
-        problem = run_problem(run, spec)
-        if problem:
-            raise EasyqError(f"--resume {path}: run {name} is incomplete ({problem})")
-        kept[key] = run
-    return kept, meta
+def _and(words: tuple[str, ...]) -> str:
+    return ", ".join(words[:-1]) + f" and {words[-1]}" if len(words) > 1 else words[0]
 
 
 def _command(args: argparse.Namespace) -> str:
     """The command line that reproduces this run."""
+    from easyq_tui.simulate.report import pools_text
+
     parts = ["easyq simulate", f"--experiment {args.experiment}", f"--scene {args.scene}",
              f"--methods {args.methods}", f"--query-type {args.query_type}",
              f"--users {args.users}", f"--queries {args.queries}", f"--seed {args.seed}",
-             f"--pool {_pool_text(args.pool)}", f"--samples {args.samples}"]
+             f"--pool {pools_text(args.pool)}", f"--samples {args.samples}"]
     if args.delta_prior_max != 3.0:
         parts.append(f"--delta-prior-max {args.delta_prior_max:g}")
     if args.scheduler:
@@ -309,11 +266,7 @@ def _command(args: argparse.Namespace) -> str:
     return " ".join(parts + [f"--out {args.out}"])
 
 
-def _pool_text(pool: int | list[int]) -> str:
-    return ",".join(map(str, pool)) if isinstance(pool, list) else str(pool)
-
-
-def _progress(bar, task, console):
+def _progress(bar: Any, task: Any, console: Any) -> Any:
     """Update the bar; when stderr is not a terminal (a log file), also print a line every 30 s."""
     import time
 

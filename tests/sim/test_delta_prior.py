@@ -21,10 +21,10 @@ def test_the_prior_max_reaches_the_sampler() -> None:
     wide, narrow = _learn_spec(delta_prior_max=30.0), _learn_spec(delta_prior_max=0.5)
     assert wide.delta_prior_max == 30.0
     # After one answer the learned delta's posterior mean stays inside its prior.
-    assert simulate.run_one(narrow)["delta_mean"][0] <= 0.5
-    assert simulate.run_one(wide)["delta_mean"][0] > 3.0  # would be clipped at 3 otherwise
-    assert simulate.run_one(wide)["delta_prior_max"] == 30.0
-    assert np.isfinite(simulate.run_one(wide)["alignment"][0])
+    assert simulate.run_one(narrow).delta_mean[0] <= 0.5
+    assert simulate.run_one(wide).delta_mean[0] > 3.0  # would be clipped at 3 otherwise
+    assert simulate.run_one(wide).delta_prior_max == 30.0
+    assert np.isfinite(simulate.run_one(wide).alignment[0])
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])

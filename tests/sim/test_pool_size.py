@@ -42,7 +42,7 @@ def test_the_plan_pairs_each_user_across_pool_sizes(two_users):
     assert len(specs) == 8 and len({s.key for s in specs}) == 8
     assert {(s.pool_size, s.variant) for s in specs} == {(20, "pool 20"), (40, "pool 40")}
     runs = json.loads((two_users / "results.json").read_text())["runs"]
-    assert [simulate.run_key(r) for r in runs] == [s.key for s in specs]
+    assert [r.key for r in simulate.from_json(runs, "pool-size")] == [s.key for s in specs]
     by = {(r["query_type"], r["user"], r["pool_size"]): r for r in runs}
     for qt in ("strict", "weak"):
         for user in (0, 1):
@@ -159,6 +159,7 @@ def test_one_user_gets_no_confidence_interval_in_the_table(two_users):
     doc = json.loads((two_users / "results.json").read_text())
     one = [r for r in doc["runs"] if r["user"] == 0]
     meta = dict(doc["meta"], finished_runs=len(one))
-    table = simulate.report_markdown(meta, simulate.analyse(one, "pool-size"))
+    table = simulate.report_markdown(meta, simulate.analyse(simulate.from_json(one, "pool-size"),
+                                                             "pool-size"))
     assert table.count("(1 user, no CI)") == 4 + 2 * 4 + 4 * 3  # conditions, comparisons, pool rows
     assert "± 0.000" not in table

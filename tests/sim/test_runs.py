@@ -14,8 +14,13 @@ import pytest
 
 from easyq_tui import simulate
 from easyq_tui.cli import main as cli_main
+from easyq_tui.simulate import results
 
 POOL = 40
+
+
+def _text(runs):
+    return results.document_text({"runs": results.to_json(runs)})
 
 
 def _specs(experiment="alignment", users=2, queries=4, **kw):
@@ -32,7 +37,7 @@ def in_process_runs():
 
 def test_runs_have_the_documented_fields(in_process_runs):
     assert len(in_process_runs) == 12
-    r = in_process_runs[0]
+    r = results.to_json(in_process_runs)[0]
     for k in ("scene", "method", "query_type", "user", "true_w", "alignment", "wrong",
               "about_equal", "info_gain", "pair"):
         assert k in r
@@ -40,16 +45,16 @@ def test_runs_have_the_documented_fields(in_process_runs):
     assert np.isclose(np.linalg.norm(r["true_w"]), 1.0, atol=1e-5)
     # strict questions never get About Equal; asked pairs never repeat
     for run in in_process_runs:
-        if run["query_type"] == "strict":
-            assert sum(run["about_equal"]) == 0
-        assert len({tuple(p) for p in run["pair"]}) == len(run["pair"])
+        if run.query_type == "strict":
+            assert sum(run.about_equal) == 0
+        assert len({tuple(p) for p in run.pair}) == len(run.pair)
 
 
 @pytest.mark.slow
 def test_local_processes_match_in_process(in_process_runs):
     out = simulate.execute(_specs(), workers=2)
     assert not out.failed
-    assert json.dumps(out.runs) == json.dumps(in_process_runs)
+    assert _text(out.runs) == _text(in_process_runs)
 
 
 def test_local_worker_processes_run_one_thread_each_and_the_parent_env_is_restored():
@@ -67,7 +72,7 @@ def test_dask_local_cluster_matches_local(in_process_runs):
                                   protocol="tcp", host="127.0.0.1", dashboard_address=None) as cluster:
         out = simulate.execute(_specs(), scheduler=cluster.scheduler_address)
     assert not out.failed
-    assert json.dumps(out.runs) == json.dumps(in_process_runs)
+    assert _text(out.runs) == _text(in_process_runs)
 
 
 def test_wrong_answers_are_counted_from_the_true_reward_and_about_equal_is_never_wrong():
@@ -78,9 +83,8 @@ def test_wrong_answers_are_counted_from_the_true_reward_and_about_equal_is_never
     features = load_pool("driver", POOL, 0).features
     n_wrong = n_equal = 0
     for r in runs:
-        w = np.array(r["true_w"])
-        for (i, j), ans, wrong, eq in zip(r["pair"], r["answer"], r["wrong"], r["about_equal"],
-                                          strict=True):
+        w = np.array(r.true_w)
+        for (i, j), ans, wrong, eq in zip(r.pair, r.answer, r.wrong, r.about_equal, strict=True):
             x = w @ (features[i] - features[j])
             assert eq == (ans == 2)
             expected = (ans == 0 and x < 0) or (ans == 1 and x > 0)
@@ -95,9 +99,9 @@ def test_wrong_answers_are_counted_from_the_true_reward_and_about_equal_is_never
 def test_discarding_about_equal_keeps_the_question_out_of_the_pool():
     runs = simulate.execute(_specs("about-equal", users=3, queries=8, methods=["volume"]),
                             workers=0).runs
-    assert {r["variant"] for r in runs} == {"use", "discard"}
+    assert {r.variant for r in runs} == {"use", "discard"}
     for r in runs:
-        assert len({tuple(p) for p in r["pair"]}) == 8
+        assert len({tuple(p) for p in r.pair}) == 8
 
 
 def test_cli_writes_json_figures_and_table(tmp_path):
@@ -181,10 +185,10 @@ def test_stopping_and_continuous_experiments_run_small(tmp_path):
     spec = simulate.RunSpec("continuous", "driver", "information", "weak", 0, 0, 2)
     run = simulate.run_one(spec)
     scene = scenes.load("driver")
-    for ua, ub in run["pair"]:
+    for ua, ub in run.pair:
         for u in (ua, ub):
             assert np.all(np.array(u) >= scene.lower - 1e-6) and np.all(np.array(u) <= scene.upper + 1e-6)
-    assert len(run["alignment"]) == 2
+    assert len(run.alignment) == 2
 
 
 def _simulate(out, users, *extra, queries="3"):
@@ -242,10 +246,15 @@ def test_resume_refuses_a_run_whose_settings_disagree_with_its_file(saved_result
 
 
 @pytest.mark.parametrize("edit, problem", [
-    (lambda run: run.pop("alignment"), "alignment is not a list of 3"),
+    (lambda run: run.pop("alignment"), "missing required field `alignment`"),
     (lambda run: run["info_gain"].pop(), "info_gain is not a list of 3"),
-    (lambda run: run["wrong"].__setitem__(0, "x"), "wrong holds a non-number"),
-    (lambda run: run.pop("prior_alignment"), "no prior_alignment"),
+    (lambda run: run["wrong"].__setitem__(0, "x"), "Expected `int`, got `str` - at `$.wrong[0]`"),
+    (lambda run: run["wrong"].__setitem__(1, True), "Expected `int`, got `bool` - at `$.wrong[1]`"),
+    (lambda run: run["answer"].__setitem__(1, 3), "Invalid enum value 3 - at `$.answer[1]`"),
+    (lambda run: run["pair"].__setitem__(1, [1, 2, 3]), "Expected `array` of length 2"),
+    (lambda run: run.pop("prior_alignment"), "missing required field `prior_alignment`"),
+    (lambda run: run.update(stop_value=[0.1, 0.2, 0.3]), "stop_value does not belong to a"),
+    (lambda run: run.update(extra=1), "unknown field `extra`"),
 ])
 def test_resume_refuses_an_incomplete_run_before_running_anything(saved_results, tmp_path, capsys,
                                                                  edit, problem):
@@ -255,7 +264,7 @@ def test_resume_refuses_an_incomplete_run_before_running_anything(saved_results,
     edited.write_text(json.dumps(doc))
     assert _simulate(tmp_path / "o", 3, "--resume", str(edited)) == 2
     err = capsys.readouterr().err
-    assert f"run lds information weak user 1 is incomplete ({problem})" in err
+    assert "run lds information weak user 1 is incomplete (" in err and problem in err, err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
@@ -274,10 +283,8 @@ def test_resume_rejects_files_that_are_not_simulate_results(tmp_path, capsys):
 
 
 def test_the_crash_checkpoint_can_be_resumed(saved_results, tmp_path, capsys):
-    from easyq_tui.commands.simulate import _checkpoint
-
-    runs = json.loads(saved_results.read_text())["runs"][:3]
-    _checkpoint(runs, str(tmp_path), dict(experiment="alignment", seed=0, queries=3, pool=POOL,
+    runs = results.from_json(json.loads(saved_results.read_text())["runs"][:3], "alignment")
+    results.write_checkpoint(runs, str(tmp_path), dict(experiment="alignment", seed=0, queries=3, pool=POOL,
                                           samples=100))
     assert _simulate(tmp_path / "o", 2, "--resume", str(tmp_path / "partial.json")) == 0
     assert "3 of 4 runs kept" in capsys.readouterr().err
