@@ -28,12 +28,12 @@ from easyq_tui.simulate.spec import Variant  # noqa: E402
 from easyq_tui.vocab import Experiment, Method, QueryType  # noqa: E402
 
 _S, _W = QueryType.STRICT, QueryType.WEAK
-COLORS = {Method.INFORMATION: "tab:blue", Method.VOLUME: "tab:red", Method.RANDOM: "tab:gray"}
-STYLES = {(_S, Variant.NONE): "-", (_W, Variant.NONE): "--", (_W, Variant.USE): "--",
+COLORS: dict[str, str] = {Method.INFORMATION: "tab:blue", Method.VOLUME: "tab:red", Method.RANDOM: "tab:gray"}
+STYLES: dict[tuple[str, str], str] = {(_S, Variant.NONE): "-", (_W, Variant.NONE): "--", (_W, Variant.USE): "--",
           (_W, Variant.DISCARD): "-.", (_W, Variant.KNOWN): "--", (_W, Variant.LEARN): ":"}
 """Line style by (query type, variant): strict solid, weak dashed, discard dash-dot, learned
 delta dotted."""
-VARIANT_COLORS = {(_S, Variant.NONE): "tab:green", (_W, Variant.KNOWN): "tab:blue",
+VARIANT_COLORS: dict[tuple[str, str], str] = {(_S, Variant.NONE): "tab:green", (_W, Variant.KNOWN): "tab:blue",
                   (_W, Variant.LEARN): "tab:purple"}
 
 

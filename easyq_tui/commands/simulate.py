@@ -224,8 +224,11 @@ def _build_pools(bar: Any, scenes: set[str], size: int, seed: int, workers: int)
 
     for scene in sorted(scenes):
         task = bar.add_task(f"pool {scene} ({size})", total=size)
-        load_pool(scene, size, seed, workers=workers,
-                  progress=lambda k, n, t=task: bar.update(t, completed=k, total=n))
+
+        def progress(k: int, n: int, t: Any = task) -> None:
+            bar.update(t, completed=k, total=n)
+
+        load_pool(scene, size, seed, workers=workers, progress=progress)
         bar.update(task, completed=size)
 
 

@@ -30,11 +30,11 @@ class Condition(NamedTuple):
     variant: str
 
 
-def _r(x: float) -> float:
+def _r(x: Any) -> float:
     return round(float(x), 6)
 
 
-def converged_index(m: np.ndarray, window: float = WINDOW) -> int:
+def converged_index(m: np.ndarray | Sequence[float], window: float = WINDOW) -> int:
     """The smallest i >= 2 with m[i], m[i-1], m[i-2] inside one window [x, x + window].
 
     Args:
@@ -75,7 +75,7 @@ def tune_epsilon(alignments: np.ndarray, stop_values: np.ndarray, window: float 
 
 
 def stopping_outcome(stop_values: np.ndarray, info_gains: np.ndarray, costs: np.ndarray,
-                     epsilon: float) -> dict:
+                     epsilon: float) -> dict[str, np.ndarray]:
     """Test the Theorem 3 stop rule with a tuned epsilon against the best point in hindsight.
 
     Args:
@@ -266,11 +266,12 @@ def analyse(runs: Sequence[AnyRecord], experiment: str, n_train: int | None = No
     for a, b in _pairs(experiment, list(groups)):
         item: dict[str, Any] = dict(scene=a.scene, a=condition_label(a), b=condition_label(b))
         for name in ("final_alignment", "mean_alignment", "wrong", "wrong_first10"):
-            mean, half, n = paired_difference(groups[a], groups[b], METRICS[name])
-            item[name] = [_r(mean), _r(half)]
+            diff, diff_half, n = paired_difference(groups[a], groups[b], METRICS[name])
+            item[name] = [_r(diff), _r(diff_half)]
         if experiment == Experiment.POOL_SIZE:
-            mean, half, _ = paired_difference(groups[a], groups[b], POOL_SIZE_METRICS["info_gain"])
-            item["info_gain"] = [_r(mean), _r(half)]
+            diff, diff_half, _ = paired_difference(groups[a], groups[b],
+                                                   POOL_SIZE_METRICS["info_gain"])
+            item["info_gain"] = [_r(diff), _r(diff_half)]
         item["users"] = n
         comparisons.append(item)
     out: dict[str, Any] = dict(conditions=conditions, comparisons=comparisons)

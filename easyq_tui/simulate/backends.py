@@ -62,7 +62,7 @@ class Outcome:
 
 def execute(specs: Sequence[RunSpec], *, workers: int | None = None, scheduler: str | None = None,
             progress: Callable[[int, int], None] | None = None,
-            checkpoint: Callable[[list[AnyRecord]], None] | None = None,
+            checkpoint: Callable[[list[AnyRecord]], object] | None = None,
             checkpoint_seconds: float = 300.0) -> Outcome:
     """Run every spec on local processes (default) or a Dask cluster; Ctrl-C keeps finished runs.
 
@@ -174,16 +174,17 @@ def _collect(fut: Any, finish: Finish, failed: list[str]) -> None:
 def _execute_dask(specs: Sequence[RunSpec], scheduler: Any, finish: Finish, failed: list[str]
                   ) -> None:
     try:
-        from distributed import Client, as_completed
+        import distributed
     except ImportError as exc:  # optional extra
         from easyq_tui.errors import EasyqError
 
         raise EasyqError("--scheduler needs the 'distributed' package (pip install easyq[dask])") from exc
-    client = Client(scheduler)
+    dask: Any = distributed  # an untyped package
+    client = dask.Client(scheduler)
     try:
         futures = client.map(run_one_single_threaded, list(specs), pure=False)
         try:
-            for fut in as_completed(futures):
+            for fut in dask.as_completed(futures):
                 _collect(fut, finish, failed)
         except KeyboardInterrupt:
             client.cancel(futures)

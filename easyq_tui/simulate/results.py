@@ -134,7 +134,7 @@ SERIES = BASE_SERIES + ("search_seconds", "seconds", "stop_value", "cost", "delt
 
 def series_names(experiment: str, query_type: str, variant: str) -> tuple[str, ...]:
     """The names of the per-question lists of a run of (experiment, query_type, variant)."""
-    names = BASE_SERIES
+    names: tuple[str, ...] = BASE_SERIES
     if experiment == Experiment.POOL_SIZE:
         names += ("search_seconds", "seconds")
     if experiment == Experiment.STOPPING:

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ from easyq_tui.simulate.spec import (
 from easyq_tui.vocab import Answer, Experiment
 
 
-def _r(x: float) -> float:
+def _r(x: Any) -> float:
     return round(float(x), 6)
 
 
@@ -69,10 +70,10 @@ def run_one(spec: RunSpec) -> AnyRecord:
 
     history = learner.History.empty(d)
     asked: list[tuple[int, int]] = []
-    rec: dict[str, list] = {k: [] for k in series_names(spec.experiment, spec.query_type,
+    rec: dict[str, list[Any]] = {k: [] for k in series_names(spec.experiment, spec.query_type,
                                                          spec.variant)}
     prior_alignment = metrics.alignment(user.w, samples.w)
-    if timed:
+    if timed and features is not None:
         # compile numba's kernels first (tens of seconds), so question 1's time is a question's
         _warm_up(features, samples, config)
     for _ in range(spec.queries):
@@ -93,10 +94,12 @@ def run_one(spec: RunSpec) -> AnyRecord:
                 rec["search_seconds"].append(_r(time.perf_counter() - t0))
             asked.append((q.i, q.j))
             psi, gain = q.psi, q.info_gain
-            # the stopping experiment's value is r* (epsilon = 0: IG - the cost's shape)
-            value = q.stop_value if stopping else q.value
             rec["pair"].append((q.i, q.j))
+            value = q.value
             if stopping:
+                # the stopping experiment's value is r* (epsilon = 0: IG - the cost's shape)
+                assert q.stop_value is not None  # asked for with stop_value=True
+                value = q.stop_value
                 rec["stop_value"].append(_r(q.stop_value))
                 rec["cost"].append(_r(q.cost))
         ans = Answer(users_mod.answer(user, psi, weak, answer_rng))
@@ -111,7 +114,7 @@ def run_one(spec: RunSpec) -> AnyRecord:
             samples = learner.update(history, config, rng)
         rec["alignment"].append(_r(metrics.alignment(user.w, samples.w)))
         if config.learns_delta:
-            rec["delta_mean"].append(_r(np.mean(samples.delta)))
+            rec["delta_mean"].append(_r(np.mean(np.asarray(samples.delta))))
         if timed:
             rec["seconds"].append(_r(time.perf_counter() - t0))
     return record_type(spec.experiment)(
