@@ -196,6 +196,8 @@ def plan(experiment: str, scenes: Sequence[str], methods: Sequence[str],
             experiment that takes one.
     """
     exp = Experiment(experiment)
+    if exp not in EXPERIMENTS:
+        raise ValueError(f"no conditions for the {exp} experiment in simulate.spec.EXPERIMENTS")
     if not isinstance(pool_size, int) and exp not in POOL_LISTS:
         raise ValueError(f"{exp} takes one pool size, got {pool_size}")
     sizes = [pool_size] if isinstance(pool_size, int) else list(dict.fromkeys(pool_size))

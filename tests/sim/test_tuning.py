@@ -67,6 +67,15 @@ def test_users_are_uniform_on_the_whole_sphere():
     assert np.all(np.abs((w > 0).mean(axis=0) - 0.5) < 0.04)
 
 
+def test_every_experiment_has_its_conditions():
+    from easyq_tui.simulate import spec
+    from easyq_tui.vocab import Experiment
+
+    assert set(spec.EXPERIMENTS) == set(Experiment)
+    for exp in Experiment:  # each plans at least one run on a scene it runs on
+        assert simulate.plan(exp, ["lds"], ["information"], ["weak"], 1, 1)
+
+
 def test_plan_counts_match_the_paper_grid():
     specs = simulate.plan("alignment", ["lds", "driver", "tosser", "fetch"],
                           ["information", "volume", "random"], ["strict", "weak"], 100, 30)
