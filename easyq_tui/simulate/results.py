@@ -120,7 +120,7 @@ class RunRecord(RunIdentity, Generic[P], frozen=True, kw_only=True, forbid_unkno
             series = getattr(self, name)
             if name not in wanted:
                 if series is not None:
-                    raise ValueError(f"{name} does not belong to a {self.experiment} run")
+                    raise ValueError(f"{name} does not belong to {self.experiment} runs")
             elif series is None:
                 raise ValueError(f"no {name}")
             elif len(series) != self.queries:

@@ -253,7 +253,7 @@ def test_resume_refuses_a_run_whose_settings_disagree_with_its_file(saved_result
     (lambda run: run["answer"].__setitem__(1, 3), "Invalid enum value 3 - at `$.answer[1]`"),
     (lambda run: run["pair"].__setitem__(1, [1, 2, 3]), "Expected `array` of length 2"),
     (lambda run: run.pop("prior_alignment"), "missing required field `prior_alignment`"),
-    (lambda run: run.update(stop_value=[0.1, 0.2, 0.3]), "stop_value does not belong to a"),
+    (lambda run: run.update(stop_value=[0.1, 0.2, 0.3]), "stop_value does not belong to alignment runs"),
     (lambda run: run.update(extra=1), "unknown field `extra`"),
 ])
 def test_resume_refuses_an_incomplete_run_before_running_anything(saved_results, tmp_path, capsys,
