@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from easyq_tui import engine, learner, simulate, users
+from easyq_tui.simulate import run as simulate_run
 from easyq_tui.engine import LoopSession, SessionConfig
 from easyq_tui.pool import load_pool
 from easyq_tui.vocab import Answer
@@ -68,21 +69,21 @@ def test_simulate_runs_the_learner_loop(scene, query_type, experiment, variant) 
     features = load_pool(scene, POOL, 7).features
     d = features.shape[1]
     user = simulate.make_user(spec, d)
-    config = simulate.learner_config(spec, user)
+    config = simulate_run.learner_config(spec, user)
     rng = simulate.stream(7, "run", experiment, scene, 3, "information", query_type, variant)
     samples = learner.prior(d, config, rng)
     history, asked = learner.History.empty(d), []
     for k in range(QUESTIONS):
         ref = learner.choose(samples, features, config, asked, rng,
                              stop_value=experiment == "stopping")
-        assert run["pair"][k] == [ref.i, ref.j]
-        assert run["info_gain"][k] == round(ref.info_gain, 6)
+        assert list(run.pair[k]) == [ref.i, ref.j]
+        assert run.info_gain[k] == round(ref.info_gain, 6)
         if experiment == "stopping":
-            assert run["stop_value"][k] == round(ref.stop_value, 6)
-            assert run["cost"][k] == round(ref.cost, 6)
+            assert run.stop_value[k] == round(ref.stop_value, 6)
+            assert run.cost[k] == round(ref.cost, 6)
         asked.append((ref.i, ref.j))
-        history = history.with_answer(ref.psi, run["answer"][k], config.weak)
+        history = history.with_answer(ref.psi, run.answer[k], config.weak)
         samples = learner.update(history, config, rng)
         # alignment of the learner's posterior, as the run recorded it
         m = samples.w / np.linalg.norm(samples.w, axis=1, keepdims=True)
-        assert run["alignment"][k] == pytest.approx(float((m @ user.w).mean()), abs=2e-6)
+        assert run.alignment[k] == pytest.approx(float((m @ user.w).mean()), abs=2e-6)
