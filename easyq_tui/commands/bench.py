@@ -1,11 +1,18 @@
-"""`easyq bench`: run the benchmark suites (easyq_tui/bench/<suite>.py) and print their numbers."""
+"""`easyq bench`: run the benchmark suites (benchmarks/<suite>.py of a source checkout).
+
+The suites are not installed with the package: they are imported, lazily, from the `benchmarks/`
+folder next to the `easyq_tui` package that runs (an editable install or a checkout on
+PYTHONPATH). Without it the command says so in one line and exits with code 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from types import ModuleType
 
 HELP = ("measure the speed of the learning core, pools, viewer, app, simulate scaling and the "
-        "session file's save (medians, ratios, targets)")
+        "session file's save (medians, ratios, targets; needs a source checkout)")
 SUITES = ("core", "pools", "viewer", "app", "simulate", "sessions")
 
 
@@ -17,20 +24,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
 
 
-def run_suites(names: tuple[str, ...], quick: bool) -> dict[str, dict]:
-    """Each suite's `run(quick)` result; a suite whose module is missing is {"skipped": ...}."""
-    import importlib
+def checkout_root() -> Path:
+    """The folder holding the running `easyq_tui` package (a checkout has benchmarks/ there)."""
+    return Path(__file__).resolve().parents[2]
 
+
+def load_suite(name: str, root: Path | None = None) -> ModuleType:
+    """Import `benchmarks.<name>` from the checkout at `root` (default: checkout_root()).
+
+    Raises:
+        EasyqError: there is no benchmarks/ folder there (an installed wheel).
+    """
+    import importlib
+    import sys
+
+    from easyq_tui.errors import EasyqError
+
+    root = checkout_root() if root is None else root
+    if not (root / "benchmarks" / "__init__.py").is_file():
+        raise EasyqError(
+            f"the benchmarks are not installed with easyq: run `easyq bench` from a source "
+            f"checkout (no benchmarks/ in {root})"
+        )
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    return importlib.import_module(f"benchmarks.{name}")
+
+
+def run_suites(names: tuple[str, ...], quick: bool) -> dict[str, dict]:
+    """Each suite's `run(quick)` result; a suite that raised is {"error": ...}."""
+    modules = {name: load_suite(name) for name in names}  # a missing checkout fails first
     results: dict[str, dict] = {}
-    for name in names:
-        module_name = f"easyq_tui.bench.{name}"
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name != module_name:
-                raise
-            results[name] = {"skipped": f"{module_name} is not built yet"}
-            continue
+    for name, module in modules.items():
         try:
             results[name] = module.run(quick=quick)
         except Exception as exc:  # noqa: BLE001 - one broken suite must not hide the others

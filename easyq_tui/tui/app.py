@@ -8,7 +8,6 @@ the app drives the `Viewer` facade and hops its callbacks onto the event loop.
 from __future__ import annotations
 
 import asyncio
-import time
 from typing import Any
 
 from textual import on, work
@@ -50,8 +49,6 @@ class EasyqApp(App[int]):
         self.session = session
         self.viewer = viewer
         self.replay_mode = replay
-        self.drawn: list[tuple[int, float]] = []
-        """(question number, time.perf_counter()) each time a question finished drawing."""
 
     def on_mount(self) -> None:
         install_quit_signals(self._on_signal)
@@ -102,10 +99,6 @@ class EasyqApp(App[int]):
     def show_finish(self) -> None:
         """Replace the question screen by the finish screen."""
         self.switch_screen(FinishScreen(self.session))
-
-    def question_drawn(self, number: int) -> None:
-        """Called after the refresh that put question `number` on screen (the benchmark)."""
-        self.drawn.append((number, time.perf_counter()))
 
     # ---- the viewer --------------------------------------------------------------------
 

@@ -15,17 +15,13 @@ import math
 import time
 from urllib.parse import urlsplit
 
-import msgpack
 import numpy as np
 import pytest
-import viser
 import websockets
 from websockets.sync.client import connect
 
 from .conftest import toy_rollout
-from .fake_client import CAMERA, FakeClient, websocket_url
-
-PROTOCOL = f"viser-v{viser.__version__}"
+from .fake_client import CAMERA, PROTOCOL, FakeClient, encode, websocket_url
 
 
 def uuid(viewer, key: str) -> str:
@@ -50,7 +46,7 @@ def handshake(url: str, *, origin: str | None = None, headers: dict | None = Non
             additional_headers=headers or {},
             open_timeout=10,
         ) as ws:
-            ws.send(msgpack.packb(CAMERA))
+            ws.send(encode(CAMERA))
             ws.recv(timeout=10)  # the server talks to an accepted client
             return 101
     except websockets.InvalidStatus as exc:
@@ -142,9 +138,9 @@ def test_a_refused_client_cannot_answer_and_a_keyed_one_can(viewer, question):
     ):
         try:
             with connect(url, subprotocols=[PROTOCOL], origin=origin, open_timeout=10) as ws:
-                ws.send(msgpack.packb(CAMERA))
+                ws.send(encode(CAMERA))
                 ws.send(
-                    msgpack.packb(
+                    encode(
                         dict(
                             type="GuiUpdateMessage", uuid=uuid(viewer, "A"), updates={"value": True}
                         )

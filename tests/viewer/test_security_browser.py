@@ -111,10 +111,8 @@ new Promise((resolve) => {
 
 
 def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, caplog):
-    import msgpack
-    import viser
-
     from .cdp import Browser
+    from .fake_client import PROTOCOL, encode
 
     answers: list[str] = []
     viewer.set_answer_handler(answers.append)
@@ -191,7 +189,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
             weak=True,
         )
         click = list(
-            msgpack.packb(
+            encode(
                 dict(
                     type="GuiUpdateMessage",
                     uuid=viewer.gui["B"]._impl.uuid,
@@ -202,7 +200,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         for ws_url in (f"ws://127.0.0.1:{viewer.port}/", f"ws://127.0.0.1:{viewer.port}/?key=x"):
             result = evaluate(
                 browser,
-                ATTACK % (json.dumps(ws_url), json.dumps(f"viser-v{viser.__version__}"), click),
+                ATTACK % (json.dumps(ws_url), json.dumps(PROTOCOL), click),
             )
             assert result == "refused", result
         assert policy.refused == refused + 2

@@ -13,8 +13,6 @@ import asyncio
 import math
 from urllib.parse import urlsplit
 
-import msgpack
-import viser
 import websockets
 from websockets.asyncio.client import connect
 
@@ -23,7 +21,7 @@ from easyq_tui.tui.app import make_app
 from easyq_tui.viewer import Viewer
 from tests.tui.helpers import TINY, settle
 
-from .fake_client import CAMERA, FakeClient, websocket_url
+from .fake_client import CAMERA, PROTOCOL, FakeClient, encode, websocket_url
 
 
 async def until(pilot, condition, what: str, tries: int = 400) -> None:
@@ -37,10 +35,10 @@ async def until(pilot, condition, what: str, tries: int = 400) -> None:
 async def attempt(url: str, origin: str | None, messages: list[dict]) -> str:
     """Connect like an attacking page would and send `messages`; 'refused' or 'open'."""
     try:
-        async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], origin=origin) as ws:
-            await ws.send(msgpack.packb(CAMERA))
+        async with connect(url, subprotocols=[PROTOCOL], origin=origin) as ws:
+            await ws.send(encode(CAMERA))
             for m in messages:
-                await ws.send(msgpack.packb(m))
+                await ws.send(encode(m))
             await asyncio.sleep(0.3)
             return "open"
     except websockets.InvalidStatus as exc:

@@ -317,7 +317,6 @@ class QuestionScreen(Screen[None]):
         self._show_status()
         self.easyq.show_question_in_viewer(question)
         self.shown_at = time.monotonic()
-        self.call_after_refresh(self.easyq.question_drawn, question.number)
 
     @on(AnswerRecorded)
     def answer_saved(self, message: AnswerRecorded) -> None:

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.timing import load_average, median_ms
+
 TARGETS = {
     "speedup_strict_min": 250.0,      # best_pair strict vs the direct numpy Eq. 4 (issue 19)
     "weak_over_strict_max": 1.5,
@@ -31,15 +33,6 @@ TARGETS = {
     "peak_extra_mb_max": 100.0,
 }
 SCALING_POOLS = (1000, 2000, 4000, 10000)
-
-
-def _median_ms(fn: Callable[[], Any], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return float(np.median(times) * 1e3)
 
 
 def _data(n: int, d: int, m: int, n_answers: int, seed: int = 0) -> dict[str, Any]:
@@ -216,7 +209,7 @@ def scaling(w: np.ndarray, pools: tuple[int, ...], quick: bool) -> dict[str, Any
         out[str(n)] = {"pairs": n * (n - 1) // 2, "runs": runs,
                        **{f"{k}_ms": float(np.median(v)) for k, v in times.items()},
                        "weak_over_strict": float(np.median(times["weak"]) / np.median(times["strict"])),
-                       "load_average": list(os.getloadavg())}
+                       "load_average": load_average()}
     return out
 
 
@@ -279,14 +272,14 @@ def run(quick: bool = False) -> dict[str, Any]:
 
     psi, answers, weak, rng = data["psi"], data["answers"], data["weak"], data["rng"]
     sample_posterior(psi, answers, weak, rng)
-    res["posterior_30_answers_ms"] = _median_ms(
+    res["posterior_30_answers_ms"] = median_ms(
         lambda: sample_posterior(psi, answers, weak, rng), 10 if quick else 30)
-    res["posterior_30_answers_learn_delta_ms"] = _median_ms(
+    res["posterior_30_answers_learn_delta_ms"] = median_ms(
         lambda: sample_posterior(psi, answers, weak, rng, delta="learn"), 5 if quick else 15)
     before = sample_posterior(psi[:-1], answers[:-1], weak[:-1], rng)
-    res["posterior_30_answers_warm_ms"] = _median_ms(
+    res["posterior_30_answers_warm_ms"] = median_ms(
         lambda: sample_posterior(psi, answers, weak, rng, init=before), 10 if quick else 30)
-    res["published_sampler_ms"] = _median_ms(
+    res["published_sampler_ms"] = median_ms(
         lambda: published_sampler(psi, answers, weak, rng), 1)
     res["posterior_speedup"] = res["published_sampler_ms"] / res["posterior_30_answers_ms"]
     res["scaling"] = scaling(w, SCALING_POOLS[:3] if quick else SCALING_POOLS, quick)
@@ -306,7 +299,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "posterior_ms": res["posterior_30_answers_ms"] <= TARGETS["posterior_ms_max"],
         "peak_extra_mb": res["peak_extra_mb"] <= TARGETS["peak_extra_mb_max"],
     }
-    res["load_average"] = list(os.getloadavg())
+    res["load_average"] = load_average()
     return {k: _round(v) for k, v in res.items()}
 
 

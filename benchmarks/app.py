@@ -24,17 +24,13 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.timing import load_average, ratio, stats_ms
+
 TARGET_MS = 200.0
 """Keypress to next question on screen, median, at the default pool."""
 
 KEYS = ("1", "2", "equals_sign")
 ANSWERS = {"1": "A", "2": "B", "equals_sign": "equal"}
-
-
-def _stats(seconds: list[float]) -> dict[str, float]:
-    ms = np.asarray(seconds) * 1e3
-    return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90)),
-            "max_ms": float(ms.max()), "n": int(ms.size)}
 
 
 def _keys(n: int) -> list[str]:
@@ -63,30 +59,52 @@ class EngineOnly:
             self.times["select"].append(t2 - t1)
 
 
+class _Drawn:
+    """Textual's `message_hook`: when each question was drawn, without a hook in the app.
+
+    The hook sees every message the app dispatches; on a `QuestionReady` with a question it
+    asks the screen for a callback after its next refresh, the one that draws the question.
+    """
+
+    def __init__(self) -> None:
+        self.times: dict[int, float] = {}
+        """Question number -> perf_counter time of the refresh that drew it."""
+        self.changed = asyncio.Event()
+        self._asked: set[int] = set()
+
+    def __call__(self, message: Any) -> None:
+        from textual._context import active_app
+
+        from easyq_tui.tui.messages import QuestionReady
+
+        if not isinstance(message, QuestionReady) or message.question is None:
+            return
+        number = int(message.question.number)
+        if number in self._asked:  # the message bubbles: the screen, then the app
+            return
+        self._asked.add(number)
+        active_app.get().screen.call_after_refresh(self._drawn, number)
+
+    def _drawn(self, number: int) -> None:
+        self.times[number] = time.perf_counter()
+        self.changed.set()
+
+    async def wait(self, number: int) -> float:
+        while number not in self.times:
+            self.changed.clear()
+            await asyncio.wait_for(self.changed.wait(), timeout=120)
+        return self.times[number]
+
+
 async def _drive(app: Any, keys: list[str], size: tuple[int, int],
                  before: Callable[[str, bool], None] | None = None) -> list[float]:
     """Press `keys` (after one untimed warm-up answer); each press's latency in seconds."""
     from easyq_tui.tui.screens.question import QuestionScreen
 
     latencies: list[float] = []
-    changed = asyncio.Event()
-    record = app.question_drawn
-
-    def drawn_hook(number: int) -> None:
-        record(number)
-        changed.set()
-
-    # An event, not polling: a polling loop would take the CPU (and the GIL) from the worker.
-    app.question_drawn = drawn_hook
-    async with app.run_test(size=size) as pilot:
-
-        async def drawn(number: int) -> float:
-            while not app.drawn or app.drawn[-1][0] < number:
-                changed.clear()
-                await asyncio.wait_for(changed.wait(), timeout=120)
-            return app.drawn[-1][1]
-
-        await drawn(1)
+    drawn = _Drawn()  # an event, not polling: polling would take the CPU from the worker
+    async with app.run_test(size=size, message_hook=drawn) as pilot:
+        await drawn.wait(1)
         assert isinstance(app.screen, QuestionScreen)
         for k, key in enumerate(["1", *keys]):
             await pilot.pause()
@@ -94,7 +112,7 @@ async def _drive(app: Any, keys: list[str], size: tuple[int, int],
                 before(ANSWERS[key], k > 0)
             t0 = time.perf_counter()
             await pilot.press(key)
-            t1 = await drawn(k + 2)
+            t1 = await drawn.wait(k + 2)
             if k > 0:  # the first answer warms the kernels and caches up
                 latencies.append(t1 - t0)
         await pilot.press("q")
@@ -133,9 +151,9 @@ def run(quick: bool = False) -> dict[str, Any]:
 
             session = LoopSession.create(config, Path(folder) / "viewer.json")
             viewer = Viewer(session.scene, port=0)
-            viewer_stats = _stats(asyncio.run(_drive(make_app(session, viewer=viewer), keys, size)))
-    ui = _stats(latencies)
-    base = _stats(engine.times["total"])
+            viewer_stats = stats_ms(asyncio.run(_drive(make_app(session, viewer=viewer), keys, size)))
+    ui = stats_ms(latencies)
+    base = stats_ms(engine.times["total"])
     paired = np.asarray(latencies) - np.asarray(engine.times["total"])
     return {
         "scene": config.scene, "pool": config.pool_size, "answers_timed": len(keys),
@@ -144,9 +162,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         "keypress_to_next_question": ui,
         "keypress_to_next_question_with_viewer": viewer_stats,
         "engine_only": {"total": base,
-                        "posterior_update_and_save": _stats(engine.times["update"]),
-                        "next_question": _stats(engine.times["select"])},
-        "app_over_engine_median": ui["median_ms"] / base["median_ms"],
+                        "posterior_update_and_save": stats_ms(engine.times["update"]),
+                        "next_question": stats_ms(engine.times["select"])},
+        "app_over_engine_median": ratio(ui, base),
         "ui_overhead_ms": {"median": float(np.median(paired) * 1e3),
                            "p90": float(np.percentile(paired, 90) * 1e3)},
         "answers_saved": saved,
@@ -256,7 +274,7 @@ def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:
     if easyq is None or tmux is None:
         return {"skipped": "needs the installed easyq command and tmux"}
     load_pool(DEFAULT_SCENE, 1000, 0)  # the runs load it from the cache
-    load_before = os.getloadavg()
+    load_before = load_average()
     names = ("EASYQ_CACHE_DIR", "PYTHONPATH", "MUJOCO_GL")
     env = {n: os.environ[n] for n in names if n in os.environ}
     flags = ["--scene", DEFAULT_SCENE, "--pool", "1000", "--seed", "0", "--weak"]
@@ -268,14 +286,18 @@ def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:
         run_env = {**env, "EASYQ_SESSIONS_DIR": str(folder)}
         argv = [easyq, "run", *flags, "--port", str(_free_port()),
                 "--session", str(folder / "installed.json")]
-        out["installed"] = _stats(_terminal_session(folder, answers, argv, run_env))
+        out["installed"] = stats_ms(_terminal_session(folder, answers, argv, run_env))
         timings = folder / "timings.json"
-        argv = [sys.executable, "-m", "easyq_tui.bench.app", str(timings), "run", *flags,
+        # The instrumented child imports this module from the checkout the bench runs from.
+        checkout = str(Path(__file__).resolve().parents[1])
+        paths = [checkout, *filter(None, run_env.get("PYTHONPATH", "").split(os.pathsep))]
+        child_env = {**run_env, "PYTHONPATH": os.pathsep.join(dict.fromkeys(paths))}
+        argv = [sys.executable, "-m", "benchmarks.app", str(timings), "run", *flags,
                 "--port", str(_free_port()), "--session", str(folder / "instrumented.json")]
-        out["instrumented"] = _stats(_terminal_session(folder, answers, argv, run_env))
+        out["instrumented"] = stats_ms(_terminal_session(folder, answers, argv, child_env))
         out["breakdown"] = _breakdown(timings, answers)
-    out["load_average_before"] = [round(x, 2) for x in load_before]
-    out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
+    out["load_average_before"] = load_before
+    out["load_average_after"] = load_average()
     return out
 
 
@@ -307,15 +329,17 @@ def _instrumented_child(timings: str, argv: list[str]) -> int:
     (`posterior.sample_posterior`), "save" (`session.save`), "search" and "stop_value"
     (`acquisition.best_pair`; the stop value is the call with a cost), "key_to_worker"
     (the answer key's action to the worker's start), "display" (the `QuestionReady`
-    message created to the refresh that drew its question).
+    message created to the refresh that drew its question, seen through Textual's message
+    hook). Only library functions are wrapped, from outside: the app has no bench hooks.
     """
     import atexit
     import functools
     import json
 
+    from textual._context import active_app, message_hook
+
     from easyq_tui import acquisition, cli, posterior
     from easyq_tui import session as store
-    from easyq_tui.tui import app as app_mod
     from easyq_tui.tui import messages
     from easyq_tui.tui.screens import question as question_mod
 
@@ -350,21 +374,27 @@ def _instrumented_child(timings: str, argv: list[str]) -> int:
         return record_answer(self, answer, seconds)
 
     screen.action_answer, screen.record_answer = action_answer, record  # type: ignore[method-assign]
-    ready_init = messages.QuestionReady.__init__
 
-    def init(self: Any, *args: Any, **kwargs: Any) -> None:
-        marks["ready"] = time.perf_counter()
-        ready_init(self, *args, **kwargs)
+    # Textual's message hook (what `run_test(message_hook=...)` sets), on a real terminal: the
+    # app's tasks inherit this context variable. Display = the QuestionReady message created
+    # (its `time`, Textual's monotonic clock) to the refresh that drew its question.
+    shown: set[int] = set()
 
-    messages.QuestionReady.__init__ = init  # type: ignore[method-assign]
-    drawn = app_mod.EasyqApp.question_drawn
+    def hook(message: Any) -> None:
+        if not isinstance(message, messages.QuestionReady) or message.question is None:
+            return
+        number = int(message.question.number)
+        if number in shown:  # the message bubbles: the screen, then the app
+            return
+        shown.add(number)
+        created = float(message.time)
 
-    def question_drawn(self: Any, number: int) -> None:
-        if "ready" in marks:
-            events.append(("display", marks.pop("ready"), time.perf_counter()))
-        drawn(self, number)
+        def drawn() -> None:
+            events.append(("display", created, time.monotonic()))
 
-    app_mod.EasyqApp.question_drawn = question_drawn  # type: ignore[method-assign]
+        active_app.get().screen.call_after_refresh(drawn)
+
+    message_hook.set(hook)
     atexit.register(lambda: Path(timings).write_text(json.dumps(events)))
     return cli.main(argv)
 
