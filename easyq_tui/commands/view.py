@@ -47,12 +47,75 @@ def feature_lines(names, a, b) -> str:
     return "\n".join(rows)
 
 
+class PoolBrowser:
+    """The "Pool" folder `easyq view` adds to the viewer: A and B by index, or a random pair.
+
+    Args:
+        viewer: the viewer to show the pairs in.
+        scene: the pool's scene (rollouts of its controls are played).
+        pool: the pool (`controls`, `features`, `size`, `seed`).
+        seed: seed of the random pairs.
+    """
+
+    def __init__(self, viewer, scene, pool, seed: int) -> None:
+        import threading
+
+        import numpy as np
+
+        self.viewer, self.scene, self.pool = viewer, scene, pool
+        self._rng = np.random.default_rng(seed)
+        self._cache: dict[int, object] = {}
+        self._lock = threading.Lock()
+        self._drawing = threading.Event()
+        viewer.add_panel("Pool", self.build)
+
+    def build(self, gui) -> None:
+        """The folder's contents (Viewer.add_panel calls this inside the folder)."""
+        pool = self.pool
+        gui.add_markdown(f"{self.scene.name}: {pool.size} trajectories (seed {pool.seed})")
+        self.index_a = gui.add_number("A (index)", 0, min=0, max=pool.size - 1, step=1)
+        self.index_b = gui.add_number("B (index)", 1, min=0, max=pool.size - 1, step=1)
+        random_pair = gui.add_button("Next random pair")
+        self.table = gui.add_markdown("")
+        self.index_a.on_update(lambda _e: self._drawing.is_set() or self.show())
+        self.index_b.on_update(lambda _e: self._drawing.is_set() or self.show())
+        random_pair.on_click(lambda _e: self.draw_random())
+
+    def rollout(self, i: int):
+        if i not in self._cache:
+            self._cache[i] = self.scene.rollout(self.pool.controls[i])
+        return self._cache[i]
+
+    def show(self) -> None:
+        """Show the pair the number inputs name."""
+        import numpy as np
+
+        pool = self.pool
+        with self._lock:  # number callbacks arrive on viser's thread pool
+            i = int(np.clip(int(self.index_a.value), 0, pool.size - 1))
+            j = int(np.clip(int(self.index_b.value), 0, pool.size - 1))
+            self.viewer.show_pair(
+                self.rollout(i), self.rollout(j), title=f"A = #{i}, B = #{j}", weak=False
+            )
+            self.table.content = feature_lines(
+                self.scene.feature_names, pool.features[i], pool.features[j]
+            )
+
+    def draw_random(self) -> None:
+        """Set both inputs to a random pair and show it (one switch, not one per input)."""
+        i, j = self._rng.choice(self.pool.size, size=2, replace=False)
+        self._drawing.set()
+        try:
+            self.index_a.value, self.index_b.value = int(i), int(j)
+        finally:
+            self._drawing.clear()
+        self.show()
+
+
 def main(args: argparse.Namespace) -> int:
     """Start the viewer on a pool and serve until Ctrl-C."""
     import sys
     import threading
-
-    import numpy as np
 
     from easyq_tui import scenes
     from easyq_tui.commands.normalise import progress_bar
@@ -67,56 +130,19 @@ def main(args: argparse.Namespace) -> int:
     if warning:
         sys.stderr.write(warning + "\n")
     viewer = Viewer(scene, host=args.host, port=args.port)
+    browser = PoolBrowser(viewer, scene, pool, args.seed)
     try:
         url = viewer.start()
     except OSError as exc:
         raise EasyqError(
             f"cannot listen on {args.host}:{args.port} ({exc.strerror or exc})"
         ) from exc
-    rng = np.random.default_rng(args.seed)
-    cache: dict[int, object] = {}
-    lock = threading.Lock()
-
-    def rollout(i: int):
-        if i not in cache:
-            cache[i] = scene.rollout(pool.controls[i])
-        return cache[i]
-
-    gui = viewer.server.gui
-    with gui.add_folder("Pool"):
-        gui.add_markdown(f"{scene.name}: {pool.size} trajectories (seed {pool.seed})")
-        index_a = gui.add_number("A (index)", 0, min=0, max=pool.size - 1, step=1)
-        index_b = gui.add_number("B (index)", 1, min=0, max=pool.size - 1, step=1)
-        random_pair = gui.add_button("Next random pair")
-        table = gui.add_markdown("")
-
-    def show() -> None:
-        with lock:  # number callbacks arrive on viser's thread pool
-            i = int(np.clip(int(index_a.value), 0, pool.size - 1))
-            j = int(np.clip(int(index_b.value), 0, pool.size - 1))
-            viewer.show_pair(rollout(i), rollout(j), title=f"A = #{i}, B = #{j}", weak=False)
-            table.content = feature_lines(scene.feature_names, pool.features[i], pool.features[j])
-
-    drawing = threading.Event()
-
-    def draw_random(_event=None) -> None:
-        i, j = rng.choice(pool.size, size=2, replace=False)
-        drawing.set()  # one switch for the pair, not one per number input
-        try:
-            index_a.value, index_b.value = int(i), int(j)
-        finally:
-            drawing.clear()
-        show()
-
-    index_a.on_update(lambda _e: drawing.is_set() or show())
-    index_b.on_update(lambda _e: drawing.is_set() or show())
-    random_pair.on_click(draw_random)
-    show()
-    print(
-        f"viewer: {url}  ({scene.name}, pool N={pool.size}, seed {pool.seed}; Ctrl-C to stop)",
-        flush=True,
-    )
     try:
+        browser.show()
+        print(
+            f"viewer: {url}  ({scene.name}, pool N={pool.size}, seed {pool.seed}; Ctrl-C to stop)",
+            flush=True,
+        )
         threading.Event().wait()
     except KeyboardInterrupt:
         pass

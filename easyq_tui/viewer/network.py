@@ -12,14 +12,12 @@ Two layers, both installed on viser's own server (no proxy, no second port):
   SameSite=Strict cookie (named per port) that the browser sends with the websocket
   handshake; non-browser clients may pass `?key=` in the websocket URL instead. On a
   loopback bind the Host header must name the viewer too (no DNS rebinding).
-- On every message a client sends (`NetworkPolicy.check_message`): only what viser's page
-  legitimately sends is passed on to viser, namely camera reports with finite numbers,
-  render replies, and `GuiUpdateMessage`s that set just the `value` of an enabled,
-  visible input to a value that input can hold (a button press, an in-range finite
-  slider / number, one of a dropdown's options). Everything else is dropped and logged:
-  viser itself would set *any* attribute of the handle a client names (`removed`,
-  `update_cb`, ...), which one message could use to break the answer buttons for
-  everyone, and it would open a public share tunnel on a `ShareUrlRequest`.
+- On every message a client sends (`NetworkPolicy.check_message`, rules in inbound.py): only
+  what viser's page legitimately sends is passed on to viser; everything else is dropped and
+  logged.
+
+Before any of this, `check_bindable` fails fast on an address this machine cannot listen on,
+and `host_warning` is what to print before listening beyond loopback.
 
 The key is never logged: this module leaves it out, and the server's websockets logger
 (`easyq_tui.viewer.network.websockets`, which logs request paths at DEBUG) redacts it.
@@ -32,7 +30,7 @@ duration of the constructor (under a lock) to chain this policy in front of vise
 handler, and checks afterwards that it did (else it stops the server and raises: no
 unguarded viewer). Per connection, the websocket's `recv` is wrapped (viser's consumer loop
 calls `connection.recv()`), and input handles are looked up in viser's
-`GuiApi._gui_input_handle_from_uuid`.
+`GuiApi._gui_input_handle_from_uuid` (inbound.py).
 """
 
 from __future__ import annotations
@@ -42,13 +40,14 @@ import http
 import io
 import ipaddress
 import logging
-import math
 import re
 import secrets
 import threading
 from collections.abc import Callable
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
+
+from easyq_tui.viewer import inbound
 
 log = logging.getLogger(__name__)
 
@@ -58,12 +57,7 @@ KEY_PARAM = "key"
 _COOKIE_PREFIX = "easyq-viewer-key-"
 _WILDCARD = ("", "0.0.0.0", "::")
 _LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1")
-_MAX_TEXT = 10_000  # characters a text input may be set to
 _MAX_LOGGED = 10  # refusals, and dropped messages per connection, logged as warnings
-_CAMERA_VECTORS = {"wxyz": 4, "position": 3, "look_at": 3, "up_direction": 3}
-_CAMERA_SCALARS = ("fov", "near", "far")
-_CAMERA_SIZES = ("image_height", "image_width")
-_CAMERA_KEYS = frozenset(("type", *_CAMERA_VECTORS, *_CAMERA_SCALARS, *_CAMERA_SIZES))
 
 # One viewer at a time swaps websockets' serve(); see the module docstring.
 _SERVE_LOCK = threading.Lock()
@@ -98,6 +92,60 @@ _WS_LOG = logging.getLogger(__name__ + ".websockets")
 _WS_LOG.addFilter(_REDACT)
 
 
+HOST_WARNING = (
+    "warning: the viewer listens on {host}: anyone on that network who has its URL (sent "
+    "unencrypted, key included) can watch the questions and answer them"
+)
+
+
+def check_bindable(host: str) -> None:
+    """Fail fast on an address this machine cannot listen on.
+
+    viser retries port+1 a thousand times on any OSError and then waits forever, so an
+    address that is not this machine's would hang start().
+
+    Raises:
+        EasyqError: the host does not resolve or cannot be bound.
+    """
+    import socket
+
+    from easyq_tui.errors import EasyqError
+
+    try:
+        infos = socket.getaddrinfo(
+            host or None, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+        )
+    except OSError as exc:
+        raise EasyqError(f"cannot listen on {host!r}: {exc.strerror or exc}") from exc
+    error: OSError | None = None
+    for family, kind, proto, _, address in infos:
+        try:
+            with socket.socket(family, kind, proto) as sock:
+                sock.bind(address)
+            return
+        except OSError as exc:
+            error = exc
+    raise EasyqError(f"cannot listen on {host!r}: {getattr(error, 'strerror', None) or error}")
+
+
+def host_warning(host: str) -> str | None:
+    """The warning to print before listening on a non-loopback address, else None.
+
+    Args:
+        host: the address the server binds to ("127.0.0.1", "0.0.0.0", "::1", a name).
+    """
+    if host == "localhost":
+        return None
+    if host in _WILDCARD:
+        return HOST_WARNING.format(host=f"{host or '0.0.0.0'} (every address of this machine)")
+    try:
+        if ipaddress.ip_address(host).is_loopback:
+            return None
+    except ValueError:
+        pass
+    return HOST_WARNING.format(host=host)
+
+
 def _is_loopback(host: str) -> bool:
     if host.lower() == "localhost":
         return True
@@ -127,10 +175,6 @@ def _cookies(header: str) -> dict[str, str]:
         if sep:
             out.setdefault(name, value)
     return out
-
-
-def _finite(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _path_only(path: str) -> str:
@@ -260,109 +304,12 @@ class NetworkPolicy:
 
     # -- messages ----------------------------------------------------------------------
     def check_message(self, raw: Any) -> str | None:
-        """Why a client -> server frame is dropped, or None to pass it on to viser.
+        """Why a client -> server frame is dropped, or None to pass it on (inbound.py).
 
         Args:
             raw: one websocket frame as received (bytes of msgpack, or text).
         """
-        import msgspec
-
-        if not isinstance(raw, bytes):
-            return "a text frame"
-        try:
-            message = msgspec.msgpack.decode(raw)
-        except (msgspec.DecodeError, ValueError, RecursionError):
-            return "not msgpack"
-        if not isinstance(message, dict) or not isinstance(message.get("type"), str):
-            return "not a viser message"
-        kind = message["type"]
-        if kind == "ViewerCameraMessage":
-            return _check_camera(message)
-        if kind == "GuiUpdateMessage":
-            return self._check_gui_update(message)
-        if kind == "GetRenderResponseMessage":
-            ok = set(message) == {"type", "payload", "render_uuid"} and isinstance(
-                message["payload"], bytes
-            )
-            return None if ok and isinstance(message["render_uuid"], str) else "a bad render"
-        return f"a {kind[:60]!r}, which the viewer's page never sends"
-
-    def _check_gui_update(self, message: dict) -> str | None:
-        if set(message) != {"type", "uuid", "updates"} or not isinstance(message["uuid"], str):
-            return "a malformed GuiUpdateMessage"
-        updates = message["updates"]
-        if not isinstance(updates, dict) or set(updates) != {"value"}:
-            keys = sorted(map(str, updates))[:5] if isinstance(updates, dict) else "?"
-            return f"a GuiUpdateMessage setting {keys} (a page sets only 'value')"
-        handle = (
-            None
-            if self._gui is None
-            else self._gui._gui_input_handle_from_uuid.get(message["uuid"])
-        )
-        if handle is None or handle._impl.removed:
-            return "a GuiUpdateMessage for no input of this viewer"
-        props = handle._impl.props
-        if props.disabled or not props.visible:
-            return f"a press on the disabled or hidden input {props.label!r}"
-        if not _value_fits(handle, updates["value"]):
-            return f"a value the input {props.label!r} cannot hold"
-        return None
-
-
-def _check_camera(message: dict) -> str | None:
-    if set(message) != _CAMERA_KEYS:
-        return "a malformed ViewerCameraMessage"
-    for name, n in _CAMERA_VECTORS.items():
-        v = message[name]
-        if not isinstance(v, list | tuple) or len(v) != n or not all(map(_finite, v)):
-            return f"a camera {name} that is not {n} finite numbers"
-    if not all(_finite(message[k]) for k in _CAMERA_SCALARS):
-        return "a camera fov/near/far that is not finite"
-    for name in _CAMERA_SIZES:
-        v = message[name]
-        if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= 100_000:
-            return f"a camera {name} that is not a size in pixels"
-    return None
-
-
-def _in_range(x: float, lo: Any, hi: Any) -> bool:
-    return (lo is None or x >= lo) and (hi is None or x <= hi)
-
-
-def _value_fits(handle: Any, value: Any) -> bool:
-    """Whether `value` is something viser's page could send for this input."""
-    impl = handle._impl
-    props = impl.props
-    current = impl.value
-    options = getattr(props, "options", None)
-    name = type(handle).__name__
-    if name == "GuiUploadButtonHandle":
-        return False  # uploads arrive as file-transfer messages, which are dropped
-    if options is not None:  # dropdown, button group
-        return isinstance(value, str) and value in options
-    if impl.is_button:
-        return value is True
-    if isinstance(current, bool):
-        return isinstance(value, bool)
-    if isinstance(current, str):
-        return isinstance(value, str) and len(value) <= _MAX_TEXT
-    lo, hi = getattr(props, "min", None), getattr(props, "max", None)
-    if isinstance(current, int | float):
-        return _finite(value) and _in_range(value, lo, hi)
-    if isinstance(current, tuple):
-        if not isinstance(value, list | tuple) or not all(map(_finite, value)):
-            return False
-        if name != "GuiMultiSliderHandle" and len(value) != len(current):
-            return False
-        if name in ("GuiRgbHandle", "GuiRgbaHandle"):
-            return all(0 <= v <= 255 for v in value)
-        for i, v in enumerate(value):
-            lo_i = lo[i] if isinstance(lo, tuple | list) else lo
-            hi_i = hi[i] if isinstance(hi, tuple | list) else hi
-            if not _in_range(v, lo_i, hi_i):
-                return False
-        return True
-    return False
+        return inbound.check_message(raw, self._gui)
 
 
 def _guard_messages(connection: Any, policy: NetworkPolicy) -> None:

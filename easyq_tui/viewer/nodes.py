@@ -8,222 +8,22 @@ The node tree of one copy (the option A or B of a question) is
 
 so playing a trajectory only assigns body-frame `position` / `wxyz` (the rollout's
 `xpos` / `xquat`, both wxyz like viser) and never touches geometry. The geometry arrays
-(meshes, capsules, ellipsoids) are computed once per model and shared by both copies.
+(meshes, capsules, ellipsoids; geometry.py) are computed once per model and shared by both
+copies.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import mujoco
 import numpy as np
-import trimesh
 
-# MuJoCo draws geom groups 0-2 by default; menagerie-style models put collision-only
-# duplicates of the visual meshes in group 3, which would z-fight with the visuals.
-VISIBLE_GROUPS = (0, 1, 2)
-
-# MuJoCo's compiled default rgba: a geom that still has it takes its material's colour
-# (MJCF docs: a geom rgba different from the default takes precedence over the material).
-_DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
+from easyq_tui.viewer.geometry import GeomVisual, ModelVisuals
+from easyq_tui.viewer.tracks import TINT_A, TINT_B, Stage, Track
 
 # An infinite MuJoCo plane (size 0) is drawn as a finite grid of this half-size.
 _INFINITE_PLANE_HALF = 5.0
-
-GT = mujoco.mjtGeom
-SUPPORTED_TYPES = {
-    int(GT.mjGEOM_PLANE): "plane",
-    int(GT.mjGEOM_SPHERE): "sphere",
-    int(GT.mjGEOM_CAPSULE): "capsule",
-    int(GT.mjGEOM_ELLIPSOID): "ellipsoid",
-    int(GT.mjGEOM_CYLINDER): "cylinder",
-    int(GT.mjGEOM_BOX): "box",
-    int(GT.mjGEOM_MESH): "mesh",
-}
-
-
-@dataclass(frozen=True)
-class GeomVisual:
-    """What one geom looks like, independent of any server.
-
-    Attributes:
-        geom: geom id in the model.
-        body: id of the body the geom is attached to.
-        name: node name (unique within its body).
-        kind: a key of SUPPORTED_TYPES' values ("box", "sphere", ..., "mesh").
-        rgb: (3,) uint8 colour.
-        opacity: None when opaque, else alpha in (0, 1).
-        position: (3,) geom_pos in the body frame.
-        wxyz: (4,) geom_quat in the body frame.
-        size: (3,) geom_size.
-        vertices: (V, 3) float32 mesh vertices for kinds drawn as meshes (shared), else None.
-        faces: (F, 3) uint32 triangles, with vertices.
-    """
-
-    geom: int
-    body: int
-    name: str
-    kind: str
-    rgb: tuple[int, int, int]
-    opacity: float | None
-    position: np.ndarray
-    wxyz: np.ndarray
-    size: np.ndarray
-    vertices: np.ndarray | None = None
-    faces: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class ModelVisuals:
-    """All drawable geoms of a model, grouped by body.
-
-    Attributes:
-        geoms: every drawable geom.
-        bodies: ids of the bodies that carry at least one drawable geom or are traced.
-        body_names: node name of each body id in `bodies` (same order).
-        skipped: (geom id, reason) for geoms not drawn.
-    """
-
-    geoms: tuple[GeomVisual, ...]
-    bodies: tuple[int, ...]
-    body_names: tuple[str, ...]
-    skipped: tuple[tuple[int, str], ...] = field(default=())
-
-
-def node_name(raw: str | None, fallback: str) -> str:
-    """A viser-safe node name: no slashes or spaces, never empty."""
-    if not raw:
-        return fallback
-    return re.sub(r"[^A-Za-z0-9_.:\-]", "_", raw)
-
-
-def geom_color(model: mujoco.MjModel, g: int) -> tuple[tuple[int, int, int], float | None]:
-    """The colour MuJoCo would draw geom g with.
-
-    Returns:
-        (rgb as three 0-255 ints, opacity or None when fully opaque).
-    """
-    rgba = np.asarray(model.geom_rgba[g], dtype=np.float32)
-    matid = int(model.geom_matid[g])
-    if matid >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
-        rgba = np.asarray(model.mat_rgba[matid], dtype=np.float32)
-    rgb = tuple(int(round(float(c) * 255)) for c in np.clip(rgba[:3], 0.0, 1.0))
-    alpha = float(np.clip(rgba[3], 0.0, 1.0))
-    return (rgb[0], rgb[1], rgb[2]), (None if alpha >= 0.999 else alpha)
-
-
-def _capsule(radius: float, half_length: float) -> tuple[np.ndarray, np.ndarray]:
-    # trimesh's capsule is along Z, like MuJoCo's; height is the cylinder part.
-    mesh = trimesh.creation.capsule(height=2.0 * half_length, radius=radius, count=[16, 16])
-    return mesh.vertices.astype(np.float32), mesh.faces.astype(np.uint32)
-
-
-def _ellipsoid(radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    mesh = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
-    return (mesh.vertices * radii[None, :]).astype(np.float32), mesh.faces.astype(np.uint32)
-
-
-def _mesh(model: mujoco.MjModel, mesh_id: int) -> tuple[np.ndarray, np.ndarray]:
-    # MuJoCo has already re-centred mesh_vert on the mesh's inertial frame and moved the
-    # offset into geom_pos / geom_quat, so the vertices are drawn as they are.
-    va, vn = int(model.mesh_vertadr[mesh_id]), int(model.mesh_vertnum[mesh_id])
-    fa, fn = int(model.mesh_faceadr[mesh_id]), int(model.mesh_facenum[mesh_id])
-    vertices = np.ascontiguousarray(model.mesh_vert[va : va + vn], dtype=np.float32)
-    faces = np.ascontiguousarray(model.mesh_face[fa : fa + fn], dtype=np.uint32)
-    return vertices, faces
-
-
-def model_visuals(
-    model: mujoco.MjModel,
-    *,
-    extra_bodies: tuple[int, ...] = (),
-    groups=VISIBLE_GROUPS,
-    hidden: tuple[str, ...] = (),
-) -> ModelVisuals:
-    """Describe every drawable geom of a model once (mesh data shared by all copies).
-
-    Args:
-        model: the compiled scene.
-        extra_bodies: body ids that get a frame even without geometry (traced bodies).
-        groups: geom groups to draw.
-        hidden: names of geoms not to draw (a scene's view replaces them, e.g. a floor).
-
-    Returns:
-        The model's visuals; unsupported types (hfield, sdf), invisible geoms (alpha 0)
-        and geoms outside `groups` are listed in `skipped`.
-    """
-    geoms: list[GeomVisual] = []
-    skipped: list[tuple[int, str]] = []
-    mesh_cache: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
-    used_names: dict[int, set[str]] = {}
-    for g in range(model.ngeom):
-        gtype = int(model.geom_type[g])
-        kind = SUPPORTED_TYPES.get(gtype)
-        if kind is None:
-            skipped.append((g, f"geom type {gtype} is not drawn"))
-            continue
-        if hidden and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) in hidden:
-            skipped.append((g, "hidden by the scene's view"))
-            continue
-        if int(model.geom_group[g]) not in groups:
-            skipped.append((g, f"group {int(model.geom_group[g])} (collision only)"))
-            continue
-        rgb, opacity = geom_color(model, g)
-        if opacity is not None and opacity <= 0.0:
-            skipped.append((g, "fully transparent"))
-            continue
-        body = int(model.geom_bodyid[g])
-        size = np.array(model.geom_size[g], dtype=np.float64)
-        vertices = faces = None
-        if kind == "capsule":
-            key = ("capsule", float(size[0]), float(size[1]))
-            if key not in mesh_cache:
-                mesh_cache[key] = _capsule(float(size[0]), float(size[1]))
-            vertices, faces = mesh_cache[key]
-        elif kind == "ellipsoid":
-            key = ("ellipsoid", *map(float, size))
-            if key not in mesh_cache:
-                mesh_cache[key] = _ellipsoid(size)
-            vertices, faces = mesh_cache[key]
-        elif kind == "mesh":
-            key = ("mesh", int(model.geom_dataid[g]))
-            if key not in mesh_cache:
-                mesh_cache[key] = _mesh(model, int(model.geom_dataid[g]))
-            vertices, faces = mesh_cache[key]
-        names = used_names.setdefault(body, set())
-        name = node_name(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g), f"geom{g}")
-        if name in names:
-            name = f"{name}_{g}"
-        names.add(name)
-        geoms.append(
-            GeomVisual(
-                geom=g,
-                body=body,
-                name=name,
-                kind=kind,
-                rgb=rgb,
-                opacity=opacity,
-                position=np.array(model.geom_pos[g], dtype=np.float64),
-                wxyz=np.array(model.geom_quat[g], dtype=np.float64),
-                size=size,
-                vertices=vertices,
-                faces=faces,
-            )
-        )
-    bodies = sorted({v.body for v in geoms} | set(extra_bodies))
-    body_names = []
-    seen: set[str] = set()
-    for b in bodies:
-        name = node_name(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b), f"body{b}")
-        if b == 0:
-            name = "world"
-        if name in seen:
-            name = f"{name}_{b}"
-        seen.add(name)
-        body_names.append(name)
-    return ModelVisuals(tuple(geoms), tuple(bodies), tuple(body_names), tuple(skipped))
 
 
 def add_geom(scene: Any, name: str, v: GeomVisual) -> Any:
@@ -409,6 +209,87 @@ def build_copy(
             )
             texts.append((handle, where))
     return CopyNodes(root, bodies, geoms, label_handle, traces, markers, texts, mark_handles)
+
+
+COPIES = (("a", -0.5, "A", TINT_A), ("b", 0.5, "B", TINT_B))
+"""(key, side, label, tint) of the two copies: A at -side_offset / 2, B at +side_offset / 2."""
+
+
+def build_scene(server: Any, stage: Stage) -> dict[str, CopyNodes]:
+    """The whole 3D scene of a server, once: camera, both copies, lights.
+
+    Returns:
+        "a" / "b" -> that copy's nodes.
+    """
+    server.scene.set_up_direction("+z")
+    # The initial camera reaches every client from its first message on (it is part of
+    # the persistent state), so a new tab never draws a frame from viser's default pose.
+    server.initial_camera.position = stage.camera_position
+    server.initial_camera.look_at = stage.camera_look_at
+    server.initial_camera.fov = stage.camera_fov
+    copies = {
+        key: build_copy(
+            server.scene,
+            f"/cand_{key}",
+            stage.visuals,
+            offset=side * stage.offset,
+            label=text,
+            label_position=stage.label_position,
+            tint=tint,
+            trace_bodies=stage.trace_ids,
+            marker_radius=stage.marker_radii,
+            trace_thickness=4.0,
+            colors=stage.colors(tint),
+            trace_colors=stage.trace_colors(tint),
+            marks=stage.marks,
+        )
+        for key, side, text, tint in COPIES
+    }
+    # Plain lights instead of viser's HDRI environment map and shadows: on software
+    # WebGL (no GPU, e.g. headless chromium) the map's prefiltering stalls the first
+    # frame by ~20 s and shadow maps double every render pass.
+    server.scene.configure_environment_map(None)
+    server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+    server.scene.add_light_hemisphere(
+        "/fill", sky_color=(255, 255, 255), ground_color=(90, 90, 100), intensity=1.2
+    )
+    return copies
+
+
+def show_track(
+    scene: Any, copy: CopyNodes, track: Track | None, position: np.ndarray, *, label: bool
+) -> PoseWriter | None:
+    """Put a track's first frame and traces on a copy (None hides the copy).
+
+    Args:
+        scene: `server.scene`.
+        copy: the copy's nodes.
+        track: what the copy plays, or None.
+        position: (3,) where the copy's root goes.
+        label: whether its "A" / "B" label shows (not when one trajectory is shown alone).
+
+    Returns:
+        The writer of the copy's moving bodies (one row per `track.moving`), or None.
+    """
+    copy.root.visible = track is not None
+    # The labels are world nodes, not under root: hide them with their copy.
+    for handle, _ in copy.texts:
+        handle.visible = track is not None
+    copy.label.visible = track is not None and label
+    if track is None:
+        return None
+    place_copy(copy, position)
+    for b in (*track.still, *track.moving):
+        copy.bodies[b].position = track.xpos[0, b]
+        copy.bodies[b].wxyz = track.xquat[0, b]
+    traces = track.traces or (None,) * len(copy.traces)
+    for handle, points in zip(copy.traces, traces, strict=True):
+        if points is None or len(points) < 2:
+            handle.visible = False
+        else:
+            handle.points = points
+            handle.visible = True
+    return PoseWriter(scene, [copy.bodies[b] for b in track.moving])
 
 
 class PoseWriter:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from easyq_tui.viewer.server import TINT_A, TINT_B
+from easyq_tui.viewer.tracks import TINT_A, TINT_B
 
 from .cdp import Browser, both_options, close_toasts, drawn
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from easyq_tui.viewer.server import TINT_A, TINT_B
+from easyq_tui.viewer.tracks import TINT_A, TINT_B
 
 from .cdp import PANEL, TOAST, halves
 from .cdp import both_options as cdp_both_options
@@ -135,7 +135,7 @@ def test_each_scene_shows_a_and_b_in_their_halves_and_the_finish_shows_one(scene
     width, height = SCENE_SIZE
     canvas = (width - 260, height)  # the docked panel is 260 px wide
     offset = np.asarray(scene.side_offset, dtype=float)
-    top = viewer._label_and_markers()[0]
+    top = viewer._stage.label_position
     label_b = project(
         (top + 0.5 * offset)[None],
         scene.camera_position,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from easyq_tui.viewer import Viewer
-from easyq_tui.viewer.nodes import model_visuals
+from easyq_tui.viewer.geometry import model_visuals
 
 SCENES = [
     "lds",
@@ -46,7 +46,7 @@ def test_scene_is_drawn_in_both_copies_and_its_rollouts_play(name):
         for k in range(len(scene.trace_bodies)):
             assert (
                 viewer.node(f"/cand_a/trace{k}").visible
-                or len(np.unique(a.xpos[:, viewer._trace_ids[k]], axis=0)) < 2
+                or len(np.unique(a.xpos[:, viewer._stage.trace_ids[k]], axis=0)) < 2
             )
     finally:
         viewer.stop()
@@ -70,13 +70,13 @@ def test_a_is_blue_b_is_orange_and_nothing_else_is(name):
     """Issue 13.4: the moving body of A is blue and of B orange in every scene; no other part
     of the scene has a colour that passes for either."""
     from easyq_tui import scenes
-    from easyq_tui.viewer.server import TINT_A, TINT_B, _clashes
+    from easyq_tui.viewer.tracks import TINT_A, TINT_B, _clashes
 
     scene = scenes.load(name)
     viewer = Viewer(scene, port=0)
     viewer.start()
     try:
-        visuals = viewer._visuals
+        visuals = viewer._stage.visuals
         tinted = _tinted_geoms(scene, visuals)
         assert tinted, f"{name} names no moving body to colour"
         names = dict(zip(visuals.bodies, visuals.body_names, strict=True))

@@ -10,7 +10,7 @@ import pytest
 import viser
 
 from easyq_tui.viewer import Viewer, host_warning
-from easyq_tui.viewer.nodes import SUPPORTED_TYPES, model_visuals
+from easyq_tui.viewer.geometry import SUPPORTED_TYPES, model_visuals
 
 from .conftest import toy_rollout
 
@@ -108,7 +108,7 @@ def test_paused_playback_holds_the_pose_and_seek_renders(viewer, toy_model):
 
 def test_only_moving_bodies_are_updated_per_frame(viewer, toy_model):
     a = toy_rollout(toy_model, 1.0, 0.0)
-    track = viewer._track(a)
+    track = viewer._stage.track(a)
     moving = {toy_model.body(b).name for b in track.moving}
     assert moving == {"link1", "link2", "hand", "ball"}
     assert {toy_model.body(b).name for b in track.still} == {"world", "base"}
@@ -154,7 +154,7 @@ def test_show_single_hides_b_and_the_answer_buttons(viewer, toy_model):
 
 
 def test_question_focus_weighs_the_difference_by_the_mean_weights():
-    from easyq_tui.viewer.server import question_focus
+    from easyq_tui.viewer.panel import question_focus
 
     a, b = np.array([1.0, 0.0, 3.0]), np.array([0.0, 0.5, 0.0])
     assert question_focus(a, b) == 2  # largest |difference| without weights
@@ -253,7 +253,7 @@ def test_a_stopped_viewer_starts_again_and_plays(toy_scene, toy_model):
 
 def test_feature_panel_uses_the_scenes_unit_phrases_and_raw_values_when_it_has_them():
     """The panel says what each feature measures, in its unit, with A's and B's raw values."""
-    from easyq_tui.viewer.server import feature_panel
+    from easyq_tui.viewer.panel import feature_panel
 
     class Plain:
         feature_names = ("off the target speed", "close to the other car")

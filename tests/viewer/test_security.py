@@ -239,7 +239,7 @@ def processed(viewer, client, mark: float = 7.0) -> None:
     client.send(dict(CAMERA, position=(mark, mark, mark)))
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
-        if any(np.allclose(c.camera.position, mark) for c in viewer.server.get_clients().values()):
+        if any(np.allclose(c.camera.position, mark) for c in viewer._server.get_clients().values()):
             time.sleep(0.2)  # the GUI callbacks run on viser's thread pool
             return
         time.sleep(0.02)

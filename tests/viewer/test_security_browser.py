@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from easyq_tui.viewer.server import TINT_A, TINT_B
+from easyq_tui.viewer.tracks import TINT_A, TINT_B
 
 from .conftest import CHROMIUM, toy_rollout
 
@@ -129,12 +129,12 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         # 1. The address without its key: a refusal that says what to open, no client.
         until(lambda: "needs its key" in (evaluate(browser, "document.body.innerText") or ""))
         assert "needs its key" in evaluate(browser, "document.body.innerText")
-        assert policy.refused >= 1 and viewer.server.get_clients() == {}  # page (+ favicon)
+        assert policy.refused >= 1 and viewer._server.get_clients() == {}  # page (+ favicon)
 
         # 2. The printed URL: the page draws both options and a real click answers.
         navigate(browser, viewer.url)
         assert draws_both(browser.wait_for(draws_both)), "the keyed page did not draw"
-        assert until(lambda: len(viewer.server.get_clients()) == 1)
+        assert until(lambda: len(viewer._server.get_clients()) == 1)
         clicked = evaluate(
             browser,
             "(() => { const b = [...document.querySelectorAll('button')]"
@@ -176,7 +176,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         # 3. A reload without the query string connects with the cookie of step 2.
         navigate(browser, bare)
         assert draws_both(browser.wait_for(draws_both)), "the cookie did not let the page in"
-        assert until(lambda: len(viewer.server.get_clients()) == 1)
+        assert until(lambda: len(viewer._server.get_clients()) == 1)
         refused = policy.refused
 
         # 4. Another page on this machine gets the cookie (same site) but not the websocket,
@@ -211,7 +211,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         ]
         assert len(reasons) == 2 and all(f"Origin '{evil_origin}'" in r for r in reasons), reasons
         time.sleep(0.5)
-        assert answers == ["A"] and viewer.server.get_clients() == {}
+        assert answers == ["A"] and viewer._server.get_clients() == {}
         assert not viewer.gui["B"].disabled  # question 2 is still open
     finally:
         browser.close()
