@@ -14,75 +14,48 @@ reads and decodes every frame the server sends):
 
 - answer: a websocket client's click on "Prefer A" until the answer handler runs.
 
-The client runs in its own process (as a browser would), so its decoding does not compete
-for this process's GIL.
+Both clients are benchmarks/wire.py's, the one the viewer's tests use. The one that reads
+runs in its own process (as a browser would), so its decoding does not compete for this
+process's GIL. Timings are `timing.stats_ms` (median, IQR, p90, max in ms).
 
-The machine is shared: read medians and ratios.
+The machine is shared: read medians and ratios with the load average.
 """
 
 from __future__ import annotations
 
-import asyncio
 import os
 import time
 from typing import Any
 
 import numpy as np
 
+from benchmarks.timing import load_average, ratio, stats_ms
+
 FRAME_TARGET_MS = 2.0
 SWITCH_TARGET_MS = 200.0
 
-# A browser counts as connected once it reports its camera: the first message any client sends.
-HELLO = dict(
-    type="ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 0.0, 2.0), fov=1.0,
-    near=0.01, far=100.0, image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0),
-    up_direction=(0.0, 0.0, 1.0),
-)
-
-
-def _ws_url(viewer: Any) -> str:
-    """The viewer's websocket address with its key (the viewer refuses one without)."""
-    return "ws://" + viewer.url.removeprefix("http://")
-
-
 def _client_main(url: str, arrivals: Any, ready: Any) -> None:
-    """A browser stand-in in its own process: sends the camera, decodes every frame.
+    """A browser stand-in in its own process (benchmarks/wire.py's client), until terminated.
 
-    Puts the perf_counter time (system-wide monotonic clock) of each arrival of B's
-    new trace on `arrivals`, and the number of messages decoded when told to stop.
+    Puts the perf_counter time (system-wide monotonic clock) of each arrival of B's new trace
+    on `arrivals`.
     """
-    import msgspec
-    import viser
-    import websockets
-    import zstandard
+    import threading
 
-    async def main() -> None:
-        async with websockets.connect(
-            url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None
-        ) as ws:
-            await ws.send(msgspec.msgpack.encode(HELLO))
-            ready.set()
-            dec = zstandard.ZstdDecompressor()
-            n = 0
-            try:
-                async for frame in ws:
-                    n_inner = int.from_bytes(frame[0:8], "little")
-                    n_comp = int.from_bytes(frame[8:16], "little")
-                    inner = dec.decompress(frame[16 : 16 + n_comp], max_output_size=n_inner)
-                    now = time.perf_counter()
-                    for m in msgspec.msgpack.decode(inner)["messages"]:
-                        n += 1
-                        if (
-                            m.get("type") == "SceneNodeUpdateMessage"
-                            and m.get("name") == "/cand_b/trace0"
-                            and "points" in m["updates"]
-                        ):
-                            arrivals.put(now)
-            except websockets.ConnectionClosed:
-                pass
-            arrivals.put(-float(n))
+    from benchmarks.wire import FakeClient
 
-    asyncio.run(main())
+    def on_frame(now: float, messages: list[dict[str, Any]]) -> None:
+        for m in messages:
+            if (
+                m.get("type") == "SceneNodeUpdateMessage"
+                and m.get("name") == "/cand_b/trace0"
+                and "points" in m["updates"]
+            ):
+                arrivals.put(now)
+
+    FakeClient(url, on_frame=on_frame, keep=False)
+    ready.set()
+    threading.Event().wait()
 
 
 class _Client:
@@ -129,59 +102,42 @@ def _naive_frame(viewer: Any, t: float) -> None:
         for b, frame in bodies.items():
             frame.position = track.xpos[k, b]
             frame.wxyz = track.xquat[k, b]
-    viewer.server.flush()
+    viewer._server.flush()
 
 
 def _click_ms(viewer: Any, n: int) -> dict[str, float] | None:
-    """Browser click -> answer handler called: a websocket sends the button's GuiUpdateMessage."""
+    """Browser click -> answer handler called: the wire client sends the button's update."""
     import threading
 
-    import msgspec
-    import viser
-    from websockets.sync.client import connect
+    from benchmarks.wire import FakeClient
 
     got = threading.Event()
-    viewer.set_answer_handler(lambda answer: got.set())
     uuid = viewer.gui["A"]._impl.uuid
     seconds = []
-    with connect(
-        _ws_url(viewer), subprotocols=[f"viser-v{viser.__version__}"], max_size=None
-    ) as ws:
-        ws.send(msgspec.msgpack.encode(HELLO))
+    client = FakeClient(viewer.url, keep=False)
+    try:
         time.sleep(0.3)
         for _ in range(n):
             got.clear()
             viewer.set_answer_handler(lambda answer: got.set())  # re-arms the buttons
             s = time.perf_counter()
-            ws.send(
-                msgspec.msgpack.encode(
-                    dict(type="GuiUpdateMessage", uuid=uuid, updates={"value": True})
-                )
-            )
+            client.click(uuid)
             if got.wait(5.0):
                 seconds.append(time.perf_counter() - s)
-    return _stats_ms(seconds) if seconds else None
+    finally:
+        client.close()
+    return stats_ms(seconds) if seconds else None
 
 
 def _setter_frame(viewer: Any, t: float) -> None:
     """Reference: viser's public setters on the moving bodies only, inside atomic()."""
-    with viewer.server.atomic():
+    with viewer._server.atomic():
         for key, track in viewer._tracks.items():
             bodies = viewer.body_nodes[key]
             k = track.frame(t)
             for b in track.moving:
                 bodies[b].position = track.xpos[k, b]
                 bodies[b].wxyz = track.xquat[k, b]
-
-
-def _stats_ms(seconds: list[float]) -> dict[str, float]:
-    a = np.asarray(seconds) * 1e3
-    return {
-        "median": round(float(np.median(a)), 4),
-        "p90": round(float(np.percentile(a, 90)), 4),
-        "max": round(float(a.max()), 4),
-        "n": int(a.size),
-    }
 
 
 def bench_scene(name: str, quick: bool) -> dict[str, Any]:
@@ -196,7 +152,7 @@ def bench_scene(name: str, quick: bool) -> dict[str, Any]:
     rollouts = [scene.rollout(u) for u in controls]
     viewer = Viewer(scene, port=0)
     viewer.start()
-    client = _Client(_ws_url(viewer))
+    client = _Client(viewer.url)
     try:
         viewer.set_answer_handler(lambda answer: None)
         viewer.set_playing(False)  # the bench drives frames itself
@@ -231,23 +187,23 @@ def bench_scene(name: str, quick: bool) -> dict[str, Any]:
             if arrived is not None and arrived > s:
                 to_client.append(arrived - s)
         click = _click_ms(viewer, 3 if quick else 10)
-        frame = _stats_ms(ours)
-        base = _stats_ms(naive)
-        switch_ms = _stats_ms(switch)
+        frame = stats_ms(ours)
+        base = stats_ms(naive)
+        switch_ms = stats_ms(switch)
         return {
             "bodies_drawn": len(viewer.body_nodes["a"]),
             "bodies_moving": len(track.moving),
-            "geoms_drawn": len(viewer._visuals.geoms),
+            "geoms_drawn": len(viewer._stage.visuals.geoms),
             "frame_ms": frame,
             "baseline_all_bodies_ms": base,
-            "speedup_vs_baseline": round(base["median"] / max(frame["median"], 1e-9), 2),
-            "public_setters_moving_ms": _stats_ms(setters),
+            "speedup_vs_baseline": ratio(base, frame),
+            "public_setters_moving_ms": stats_ms(setters),
             "frame_target_ms": FRAME_TARGET_MS,
-            "frame_ok": frame["median"] <= FRAME_TARGET_MS,
+            "frame_ok": frame["median_ms"] <= FRAME_TARGET_MS,
             "switch_ms": switch_ms,
-            "switch_to_client_ms": _stats_ms(to_client) if to_client else None,
+            "switch_to_client_ms": stats_ms(to_client) if to_client else None,
             "switch_target_ms": SWITCH_TARGET_MS,
-            "switch_ok": switch_ms["median"] <= SWITCH_TARGET_MS,
+            "switch_ok": switch_ms["median_ms"] <= SWITCH_TARGET_MS,
             "answer_click_to_handler_ms": click,
         }
     finally:
@@ -262,7 +218,7 @@ def run(quick: bool = False) -> dict:
     out: dict[str, Any] = {
         "n_cpus": os.cpu_count(),
         "quick": quick,
-        "load_avg_1min": round(os.getloadavg()[0], 2),
+        "load_average": load_average(),
         "scenes": {},
     }
     for name in scenes.names():
