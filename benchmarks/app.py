@@ -11,6 +11,9 @@ the same run, interleaved with the app's answers (one engine step right before e
 press) on an identical session with the same answers: `LoopSession.answer` then
 `next_question` called directly. So `ui_overhead_ms` is what the app adds to the learner,
 and the pairing keeps it meaningful on a busy machine.
+
+(Just over 400 lines: the headless and the real-terminal measurement share their keys, answers
+and session setup, and one `--suite app` runs both.)
 """
 
 from __future__ import annotations
