@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from easyq_tui import engine, learner, simulate, users
-from easyq_tui.simulate import run as simulate_run
 from easyq_tui.engine import LoopSession, SessionConfig
 from easyq_tui.pool import load_pool
+from easyq_tui.simulate import run as simulate_run
 from easyq_tui.vocab import Answer
 
 SCENES = ["lds", "driver", "tosser", "fetch"]
