@@ -169,9 +169,9 @@ def prefers_information(rating: int, side_a: Method | str) -> int:
         The rating on the "prefers information gain" scale, 1..7.
     """
     rating = check_likert(rating)
-    if side_a == "information":
+    if side_a == Method.INFORMATION:
         return rating
-    if side_a == "volume":
+    if side_a == Method.VOLUME:
         return 2 * NEUTRAL - rating
     raise EasyqError(f"unknown method {side_a!r} on side A (expected volume or information)")
 

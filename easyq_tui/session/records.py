@@ -21,7 +21,7 @@ import msgspec
 from msgspec import Meta, Struct
 
 from easyq_tui import options
-from easyq_tui.vocab import Answer, AnswerWord, CostKind, Method, QueryType
+from easyq_tui.vocab import Answer, AnswerWord, CostKind, Method, QueryType, answers_of
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from easyq_tui.session.config import SessionConfig
@@ -173,9 +173,10 @@ class QueryDoc(Record, frozen=True):
     extra: dict[str, Any] = {}
 
     def __post_init__(self) -> None:
-        if self.answer == "equal" and not self.weak:
+        offered = {a.word for a in answers_of(self.weak)}
+        if self.answer not in offered:
             raise ValueError("answered 'equal', but About Equal not offered")
-        if set(self.probs) != ({"A", "B", "equal"} if self.weak else {"A", "B"}):
+        if set(self.probs) != offered:
             raise ValueError(f"predicted chances of {sorted(self.probs)}")
         if self.pair[0] == self.pair[1]:
             raise ValueError(f"a pair of one trajectory {list(self.pair)}")
