@@ -11,9 +11,10 @@ import argparse
 from pathlib import Path
 from types import ModuleType
 
-HELP = ("measure the speed of the learning core, pools, viewer, app, simulate scaling and the "
-        "session file's save (medians, ratios, targets; needs a source checkout)")
-SUITES = ("core", "pools", "viewer", "app", "simulate", "sessions")
+HELP = ("measure the speed of the learning core, pools, viewer, app, simulate scaling, the "
+        "session file's save and best-of-K search (medians, ratios, targets; needs a source "
+        "checkout)")
+SUITES = ("core", "pools", "viewer", "app", "simulate", "sessions", "k_way")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
