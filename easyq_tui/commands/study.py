@@ -93,7 +93,7 @@ def main(args: argparse.Namespace) -> int:
     """Create or resume the session, start the viewer, run the study screens."""
     import sys
 
-    from easyq_tui.tui.study import StudyApp
+    from easyq_tui.tui.app import make_study_app
 
     def progress(done: int, total: int) -> None:
         sys.stderr.write(f"\rbuilding the pool: {done}/{total}")
@@ -105,15 +105,14 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_viewer:
         from easyq_tui.viewer import Viewer
 
-        viewer = Viewer(session.scene, port=args.port)
-        viewer.start()
+        viewer = Viewer(session.scene, port=args.port)  # the app starts and stops it
     try:
-        app = StudyApp(session, viewer=viewer, ranking=not args.no_ranking,
-                       final_evaluations=args.final_budget)
+        app = make_study_app(session, viewer=viewer, ranking=not args.no_ranking,
+                             final_evaluations=args.final_budget)
         app.run()
     finally:
         if viewer is not None:
-            viewer.stop()
+            viewer.stop()  # idempotent: the app stopped it, unless it never ran
         session.close()  # a study's file is kept: it holds the participant from the start
     step = "complete" if session.finished else "saved; resume with --session"
     print(f"study {step}: {session.path}")

@@ -1,30 +1,69 @@
-"""The easyq Textual app: one `LoopSession`, its screens and (optionally) the 3D viewer.
+"""The easyq Textual app: one session, its screens and (optionally) the 3D viewer.
 
-The app owns the viewer's lifecycle and routes the viewer's buttons to the question screen;
-the screens own the learner workers. The TUI and the viewer never call each other directly:
-the app drives the `Viewer` facade and hops its callbacks onto the event loop.
+One app serves `easyq run` (questions, then the finish screen), `easyq replay` and
+`easyq study` (ranking, questions with their items, the final pair, thank you). The app owns
+the viewer and the order of the screens; the screens own the learner workers. A screen never
+calls the app: it posts messages that bubble up to it — what it shows (`QuestionShown`,
+`PairShown`, `BestShown`, `AnswersClosed`), that its part is over (`SessionFinished`,
+`StepDone`) — and reads the app's state through `protocols.AppView`. The TUI and the viewer
+never call each other directly: the app drives the `Viewer` facade from its own thread
+(`ViewerLink`) and hops the viewer's button clicks onto the event loop.
 """
 
 from __future__ import annotations
 
 import asyncio
 import time
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from textual import on, work
+import numpy as np
+from textual import on
 from textual.app import App
 from textual.binding import Binding
 from textual.reactive import reactive
 
-from easyq_tui.tui.messages import AnswerGiven
+from easyq_tui.tui.messages import (
+    AnswerGiven,
+    AnswersClosed,
+    BestShown,
+    LearnerFailed,
+    PairShown,
+    QuestionDrawn,
+    QuestionShown,
+    SessionFinished,
+    StepDone,
+    ViewerFailed,
+    ViewerStarted,
+)
+from easyq_tui.tui.screens.base import SessionScreen
 from easyq_tui.tui.screens.finish import FinishScreen
 from easyq_tui.tui.screens.question import QuestionScreen
 from easyq_tui.tui.screens.replay import ReplayScreen
-from easyq_tui.tui.workers import install_quit_signals, remove_quit_signals
+from easyq_tui.tui.viewer_link import ViewerLink
+from easyq_tui.tui.workers import LEARNER, install_quit_signals, remove_quit_signals
+
+if TYPE_CHECKING:
+    from easyq_tui.engine import LoopSession
+    from easyq_tui.rollout import Rollout
+    from easyq_tui.tui.protocols import SessionView, ViewerFacade
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """What `easyq study` adds to a session: its steps come from `study.next_step`."""
+
+    session: LoopSession
+    """The study session (mode "study"); the `easyq_tui.study` functions are typed on it."""
+    ranking: bool = True
+    """Whether the optional feature ranking is asked first."""
+    final_evaluations: int = 400
+    """Simulation budget per method of the final trajectory refinement."""
 
 
 class EasyqApp(App[int]):
-    """Asks questions (or replays them) for one session; every answer is saved as it is given."""
+    """Asks questions (or replays them, or runs the study) for one session; every answer is
+    saved as it is given."""
 
     CSS_PATH = "app.tcss"
     TITLE = "easyq"
@@ -40,26 +79,48 @@ class EasyqApp(App[int]):
     network_warning: reactive[str | None] = reactive(None, repaint=False)
     """Set when the viewer listens on an address other machines can reach (`--host`)."""
 
-    def __init__(self, session: Any, *, viewer: Any = None, replay: bool = False) -> None:
+    def __init__(self, session: SessionView | None, *, viewer: ViewerFacade | None = None,
+                 replay: bool = False, study: StudyPlan | None = None,
+                 debounce: float = 0.0) -> None:
         """Args:
-        session: The open `engine.LoopSession` (read-only for replay).
-        viewer: An unstarted `viewer.Viewer`, or None to run without the 3D view.
+        session: The open `engine.LoopSession` (read-only for replay); None only in the
+            snapshot harness, which pushes its own screens.
+        viewer: A `viewer.Viewer` (started or not; the app starts it), or None for no 3D view.
         replay: Step through the answered questions instead of asking.
+        study: Run the user study over `study.session` (then `session` is the same object).
+        debounce: Seconds during which the study's screens ignore keys after a new prompt,
+            so a double press does not answer the next item too.
         """
         super().__init__()
         self.session = session
         self.viewer = viewer
         self.replay_mode = replay
+        self.study = study
+        self.debounce = debounce
+        if study is not None:
+            self.title = "easyq study"
+        self.link: ViewerLink | None = None
+        self.steps: list[str] = []
+        """The study's steps shown, in order (for tests and the log)."""
+        self.errors: list[str] = []
+        """Every failure of a worker shown to the person."""
         self.drawn: list[tuple[int, float]] = []
         """(question number, time.perf_counter()) each time a question finished drawing."""
+
+    @property
+    def has_viewer(self) -> bool:
+        return self.viewer is not None
 
     def on_mount(self) -> None:
         install_quit_signals(self._on_signal)
         if self.session is None:
-            return  # the snapshot harness pushes its own screens
+            return
         if self.viewer is not None:
-            self.start_viewer()
-        if self.replay_mode:
+            self.link = ViewerLink(self)
+            self.link.call(self._start_viewer)
+        if self.study is not None:
+            self.advance()
+        elif self.replay_mode:
             self.push_screen(ReplayScreen(self.session))
         elif self.session.finished:
             self.push_screen(FinishScreen(self.session))
@@ -68,6 +129,8 @@ class EasyqApp(App[int]):
 
     def on_unmount(self) -> None:
         remove_quit_signals()
+        if self.link is not None:
+            self.link.close()
         if self.viewer is not None:
             try:
                 self.viewer.stop()
@@ -84,8 +147,8 @@ class EasyqApp(App[int]):
 
     async def _quit(self, code: int) -> None:
         screen = self.screen
-        running = [w for w in self.workers if w.group == "learner" and w.is_running]
-        if running and isinstance(screen, QuestionScreen) and screen.saving is not None:
+        running = [w for w in self.workers if w.group == LEARNER and w.is_running]
+        if running and isinstance(screen, SessionScreen) and screen.saving is not None:
             self.notify("Saving…", timeout=2)
             for _ in range(200):  # a save is milliseconds; the posterior update before it too
                 if screen.saving is None or not any(w.is_running for w in running):
@@ -99,97 +162,172 @@ class EasyqApp(App[int]):
 
     # ---- screens -----------------------------------------------------------------------
 
-    def show_finish(self) -> None:
-        """Replace the question screen by the finish screen."""
-        self.switch_screen(FinishScreen(self.session))
+    def advance(self) -> None:
+        """The study: show the screen of the next step its session needs."""
+        from easyq_tui import study
+        from easyq_tui.tui.screens.final import DoneScreen, FinalScreen
+        from easyq_tui.tui.screens.ranking import RankingScreen
+        from easyq_tui.tui.screens.study_question import StudyQuestionScreen
+
+        plan = self.study
+        assert plan is not None
+        step = study.next_step(plan.session, ranking=plan.ranking).kind
+        self.steps.append(step)
+        session = plan.session
+        screen = {
+            "ranking": lambda: RankingScreen(session),
+            "question": lambda: StudyQuestionScreen(session),
+            "items": lambda: StudyQuestionScreen(session),
+            "final": lambda: FinalScreen(session, evaluations=plan.final_evaluations),
+            "done": lambda: DoneScreen(session),
+        }[step]()
+        if len(self.screen_stack) > 1:
+            self.switch_screen(screen)
+        else:
+            self.push_screen(screen)
+
+    @on(SessionFinished)
+    def _session_finished(self, message: SessionFinished) -> None:
+        if self.study is not None:
+            self.advance()
+        elif self.session is not None:
+            self.switch_screen(FinishScreen(self.session))
+
+    @on(StepDone)
+    def _step_done(self, message: StepDone) -> None:
+        self.advance()
+
+    @on(LearnerFailed)
+    def _learner_failed(self, message: LearnerFailed) -> None:
+        """The screen said what failed; the app keeps the list (tests, the log)."""
+        self.errors.append(message.error)
+
+    @on(QuestionDrawn)
+    def _question_drawn(self, message: QuestionDrawn) -> None:
+        self.question_drawn(message.number)
 
     def question_drawn(self, number: int) -> None:
-        """Called after the refresh that put question `number` on screen (the benchmark)."""
+        """Question `number` finished drawing (the benchmark's mark)."""
         self.drawn.append((number, time.perf_counter()))
 
-    # ---- the viewer --------------------------------------------------------------------
+    @on(AnswerGiven)
+    def _stray_answer(self, message: AnswerGiven) -> None:
+        """An answer that reached the app (no question screen took it) is dropped."""
 
-    @work(thread=True, exclusive=True, group="viewer", exit_on_error=False)
-    def start_viewer(self) -> None:
-        """Start the viser server (off the event loop) and connect its buttons."""
-        try:
-            url = self.viewer.start()
-        except Exception as exc:  # noqa: BLE001 - the terminal works without the 3D view
-            self.call_from_thread(self._viewer_failed, str(exc) or type(exc).__name__)
+    # ---- the viewer (every call on the link's thread) -----------------------------------
+
+    def _start_viewer(self) -> None:
+        """Start the viser server (on the link's thread) and say where it runs."""
+        viewer = self.viewer
+        if viewer is None:
             return
-        warning = network_warning(self.viewer)
-        self.call_from_thread(setattr, self, "network_warning", warning)
-        self.call_from_thread(setattr, self, "viewer_url", url)
+        try:
+            url = viewer.start()
+        except Exception as exc:  # noqa: BLE001 - the terminal works without the 3D view
+            self.post_message(ViewerFailed(str(exc) or type(exc).__name__, fatal=True))
+            return
+        self.post_message(ViewerStarted(url, network_warning(viewer)))
 
-    def _viewer_failed(self, error: str) -> None:
-        self.viewer = None
-        self.notify(f"3D viewer unavailable: {error}", severity="warning", timeout=8)
+    @on(ViewerStarted)
+    def _viewer_started(self, message: ViewerStarted) -> None:
+        self.network_warning = message.warning
+        self.viewer_url = message.url
+
+    @on(ViewerFailed)
+    def _viewer_failed(self, message: ViewerFailed) -> None:
+        if message.fatal:
+            self.viewer = None
+            self.notify(f"3D viewer unavailable: {message.error}", severity="warning", timeout=8)
+        else:
+            self.notify(f"3D viewer: {message.error}", severity="warning")
 
     def _answer_from_viewer(self, answer: str) -> None:
-        """Runs on viser's thread: hand the click to the question screen on Textual's loop."""
+        """Runs on viser's thread: hand the click to the screen on top, on Textual's loop."""
         try:
             self.call_from_thread(self._deliver_answer, answer)
         except RuntimeError:
             pass  # the app is shutting down
 
     def _deliver_answer(self, answer: str) -> None:
-        if isinstance(self.screen, QuestionScreen):
-            self.screen.post_message(AnswerGiven(answer, source="viewer"))
+        self.screen.post_message(AnswerGiven(answer, source="viewer"))
 
-    def replay_in_viewer(self) -> None:
+    def action_replay_viewer(self) -> None:
         """Key `r`: play what is shown in the viewer again from the start."""
-        if self.viewer is None or self.viewer_url is None:
-            self.notify("No 3D viewer is running (it was started with --no-viewer?).", timeout=3)
+        viewer = self.viewer
+        if viewer is None or self.viewer_url is None or self.link is None:
+            if self.study is None:  # the participant is not told about options of the command
+                self.notify("No 3D viewer is running (it was started with --no-viewer?).", timeout=3)
             return
-        self.viewer.replay()
+        self.link.call(viewer.replay)
 
-    def show_question_in_viewer(self, question: Any) -> None:
-        """Show a question's two options side by side in the viewer (if it runs)."""
-        if self.viewer is not None:
-            title = f"Question {question.number}: which do you prefer?"
-            self._show_pair(question.i, question.j, title, bool(question.weak), True,
-                            features=(question.features_a, question.features_b), probs=question.probs)
+    def _rollout(self, option: int | np.ndarray) -> Rollout:
+        """A pool trajectory's poses (cached by the session), or those of (z,) controls."""
+        assert self.session is not None
+        if isinstance(option, np.ndarray):
+            return self.session.scene.rollout(option)
+        return self.session.rollout(int(option))
 
-    def show_record_in_viewer(self, record: Any) -> None:
-        """Replay: show an answered question again, buttons off."""
-        if self.viewer is not None:
-            i, j = record.pair
-            title = f"Question {record.number}: answered {record.answer}"
-            self._show_pair(int(i), int(j), title, bool(record.weak), False)
+    @on(QuestionShown)
+    def _question_shown(self, message: QuestionShown) -> None:
+        viewer, question = self.viewer, message.question
+        if viewer is None or self.link is None:
+            return
 
-    def show_best_in_viewer(self, index: int) -> None:
-        """Finish screen: the pool trajectory best under the learned reward."""
-        if self.viewer is not None:
-            self._show_single(index)
+        def job() -> None:
+            a, b = self._rollout(question.i), self._rollout(question.j)
+            viewer.set_answer_handler(self._answer_from_viewer)
+            if message.details:
+                viewer.show_pair(a, b, title=message.title, weak=bool(question.weak),
+                                 features=(question.features_a, question.features_b),
+                                 probs=question.probs)
+            else:
+                viewer.show_pair(a, b, title=message.title, weak=bool(question.weak))
+            viewer.set_status(message.status)
 
-    @work(thread=True, exclusive=True, group="viewer", exit_on_error=False)
-    def _show_pair(self, i: int, j: int, title: str, weak: bool, answering: bool, **panel: Any) -> None:
-        try:
-            a, b = self.session.rollout(i), self.session.rollout(j)
-            self.viewer.set_answer_handler(self._answer_from_viewer if answering else None)
-            self.viewer.show_pair(a, b, title=title, weak=weak, **panel)
-            keys = "1 = A, 2 = B, = about equal" if weak else "1 = A, 2 = B"
-            self.viewer.set_status(f"Answer with the buttons, or in the terminal ({keys})."
-                                   if answering else "Replay: read-only.")
-        except Exception as exc:  # noqa: BLE001
-            self.call_from_thread(self.notify, f"3D viewer: {exc}", severity="warning")
+        self.link.call(job)
 
-    @work(thread=True, exclusive=True, group="viewer", exit_on_error=False)
-    def _show_single(self, index: int) -> None:
-        try:
-            self.viewer.set_answer_handler(None)
-            title = f"The best trajectory under what you taught it (#{index})"
-            self.viewer.show_single(self.session.rollout(index), title=title)
-            self.viewer.set_status("The session is finished; its answers are saved.")
-        except Exception as exc:  # noqa: BLE001
-            self.call_from_thread(self.notify, f"3D viewer: {exc}", severity="warning")
+    @on(PairShown)
+    def _pair_shown(self, message: PairShown) -> None:
+        viewer = self.viewer
+        if viewer is None or self.link is None:
+            return
 
-    @on(AnswerGiven)
-    def _stray_answer(self, message: AnswerGiven) -> None:
-        """An answer that reached the app (no question screen on top) is dropped."""
+        def job() -> None:
+            a, b = self._rollout(message.a), self._rollout(message.b)
+            viewer.set_answer_handler(None)
+            viewer.show_pair(a, b, title=message.title, weak=message.weak)
+            viewer.set_status(message.status)
+
+        self.link.call(job)
+
+    @on(BestShown)
+    def _best_shown(self, message: BestShown) -> None:
+        viewer = self.viewer
+        if viewer is None or self.link is None:
+            return
+
+        def job() -> None:
+            viewer.set_answer_handler(None)
+            viewer.show_single(self._rollout(message.index), title=message.title)
+            viewer.set_status(message.status)
+
+        self.link.call(job)
+
+    @on(AnswersClosed)
+    def _answers_closed(self, message: AnswersClosed) -> None:
+        viewer = self.viewer
+        if viewer is None or self.link is None:
+            return
+
+        def job() -> None:
+            viewer.set_answer_handler(None)
+            if message.status is not None:
+                viewer.set_status(message.status)
+
+        self.link.call(job)
 
 
-def network_warning(viewer: Any) -> str | None:
+def network_warning(viewer: ViewerFacade | None) -> str | None:
     """The header's warning when a started viewer can be reached from other machines, else None.
 
     Args:
@@ -213,7 +351,8 @@ def network_warning(viewer: Any) -> str | None:
             f"{where}; anyone who can reach it there can watch and answer this session.")
 
 
-def make_app(session: Any, *, viewer: Any = None, replay: bool = False) -> EasyqApp:
+def make_app(session: SessionView | None, *, viewer: ViewerFacade | None = None,
+             replay: bool = False) -> EasyqApp:
     """The app for a session: used by `easyq run`, `easyq replay`, the tests and the benchmark.
 
     Args:
@@ -225,3 +364,19 @@ def make_app(session: Any, *, viewer: Any = None, replay: bool = False) -> Easyq
         The app; `app.run()` returns the exit code.
     """
     return EasyqApp(session, viewer=viewer, replay=replay)
+
+
+def make_study_app(session: LoopSession, *, viewer: ViewerFacade | None = None,
+                   ranking: bool = True, debounce: float = 0.4,
+                   final_evaluations: int = 400) -> EasyqApp:
+    """The app of one participant's study (`easyq study`) over a session of mode "study".
+
+    Args:
+        session: The study session (new or resumed).
+        viewer: A `viewer.Viewer` (the app starts it), or None to show features only.
+        ranking: Whether to ask the optional feature ranking first.
+        debounce: Seconds during which keys are ignored after the screen asks something new.
+        final_evaluations: Simulation budget per method of the final trajectory refinement.
+    """
+    return EasyqApp(session, viewer=viewer, debounce=debounce,
+                    study=StudyPlan(session, ranking=ranking, final_evaluations=final_evaluations))

@@ -1,5 +1,12 @@
 """Running the learner off Textual's loop so that quitting never waits for a search, and
-quitting cleanly on SIGTERM / SIGHUP."""
+quitting cleanly on SIGTERM / SIGHUP.
+
+Every screen that computes or saves (the question screen, the study's screens, the finish
+screen) runs that work in thread workers of one group, `LEARNER`, one at a time
+(`exclusive`), wrapped in `guarded`: a worker ends by posting a message, and a failure
+becomes `LearnerFailed` instead of killing the app. The app waits for a save in progress
+(the screen's `saving`) on quit, never for a search.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +14,21 @@ import asyncio
 import signal
 import threading
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, TypeVar, cast
 
+from textual.message_pump import MessagePump
 from textual.worker import get_current_worker
 
+from easyq_tui.tui.messages import LearnerFailed, QuestionReady
+
+if TYPE_CHECKING:
+    from easyq_tui.engine import Belief, Question
+    from easyq_tui.tui.protocols import SessionView
+
 T = TypeVar("T")
+
+LEARNER = "learner"
+"""The worker group of everything that computes or saves (one worker at a time)."""
 
 QUIT_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
@@ -42,7 +59,7 @@ def wait_cancellable(job: Callable[[], T], *, poll: float = 0.05) -> T:
     """
     worker = get_current_worker()
     done = threading.Event()
-    result: list[Any] = []
+    result: list[tuple[bool, object]] = []
 
     def run() -> None:
         try:
@@ -58,8 +75,42 @@ def wait_cancellable(job: Callable[[], T], *, poll: float = 0.05) -> T:
             raise Abandoned
     ok, value = result[0]
     if not ok:
-        raise value
-    return value
+        raise cast(BaseException, value)
+    return cast(T, value)
+
+
+def guarded(node: MessagePump, job: Callable[[], None]) -> None:
+    """Run `job` (inside a worker); a failure is posted to `node` as `LearnerFailed`.
+
+    `Abandoned` (the app is quitting) is dropped: nothing was left unsaved. Whatever else
+    `job` raises is shown to the person; the session file holds everything saved before it.
+    """
+    try:
+        job()
+    except Abandoned:
+        pass
+    except Exception as exc:  # noqa: BLE001 - shown to the person, the file is intact
+        node.post_message(LearnerFailed(str(exc) or type(exc).__name__))
+
+
+def ask_next(session: SessionView) -> QuestionReady:
+    """Choose the question to ask now (cancellable) and the belief of its learner.
+
+    Runs inside a worker; the question is the session's cached one, so a resumed session
+    asks the same question it would have asked.
+
+    Raises:
+        Abandoned: the worker was cancelled (the app is quitting).
+    """
+
+    def search() -> tuple[Question | None, Belief]:
+        question = session.next_question()
+        return question, session.belief(question.learner if question is not None else None)
+
+    question, belief = wait_cancellable(search)
+    records = session.records
+    return QuestionReady(question, belief, tuple(float(r.info_gain) for r in records),
+                         tuple(float(r.cost) for r in records))
 
 
 def install_quit_signals(on_signal: Callable[[int], None]) -> None:

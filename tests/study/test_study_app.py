@@ -17,13 +17,10 @@ from easyq_tui.cli import main
 from easyq_tui.commands.study import open_or_create
 from easyq_tui.engine import LoopSession
 from easyq_tui.errors import EasyqError
-from easyq_tui.tui.study import (
-    DoneScreen,
-    FinalScreen,
-    RankingScreen,
-    StudyApp,
-    StudyQuestionScreen,
-)
+from easyq_tui.tui.app import EasyqApp, make_study_app
+from easyq_tui.tui.screens.final import DoneScreen, FinalScreen
+from easyq_tui.tui.screens.ranking import RankingScreen
+from easyq_tui.tui.screens.study_question import StudyQuestionScreen
 
 pytestmark = pytest.mark.slow
 SIZE = (110, 36)
@@ -37,8 +34,8 @@ def _args(path: Path, **over) -> argparse.Namespace:
     return argparse.Namespace(**values)
 
 
-def _app(session: LoopSession, **kw) -> StudyApp:
-    return StudyApp(session, debounce=0.0, final_evaluations=40, **kw)
+def _app(session: LoopSession, **kw) -> EasyqApp:
+    return make_study_app(session, debounce=0.0, final_evaluations=40, **kw)
 
 
 async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
@@ -58,7 +55,7 @@ async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
                          f"{len(pilot.app.session.records)} answers saved")
 
 
-def _screen_text(app: StudyApp) -> str:
+def _screen_text(app: EasyqApp) -> str:
     """What the terminal shows, as lower-case plain text (from Textual's SVG screenshot)."""
     svg = app.export_screenshot()
     body = svg[svg.index("<g class=\"terminal-"):] if "<g class=\"terminal-" in svg else svg
@@ -66,7 +63,7 @@ def _screen_text(app: StudyApp) -> str:
     return re.sub(r"[ \t]+", " ", text).lower()
 
 
-async def _answer_question(pilot, app: StudyApp, answer: str, easy: str, tell: str,
+async def _answer_question(pilot, app: EasyqApp, answer: str, easy: str, tell: str,
                            seen: list[str]) -> None:
     await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                  and app.screen.phase == "answer", "a question on screen")

@@ -13,7 +13,9 @@ from pathlib import Path
 import pytest
 
 from easyq_tui.commands.study import open_or_create
-from easyq_tui.tui.study import FinalScreen, StudyApp, StudyQuestionScreen
+from easyq_tui.tui.app import make_study_app
+from easyq_tui.tui.screens.final import FinalScreen
+from easyq_tui.tui.screens.study_question import StudyQuestionScreen
 from tests.tui.helpers import text_of
 
 
@@ -50,7 +52,7 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
         tmp_path: Path, size: tuple[int, int]) -> None:
     session = _session(tmp_path / "p09.json")
     names = tuple(session.scene.feature_names)
-    app = StudyApp(session, ranking=False, debounce=0.0, final_evaluations=20)
+    app = make_study_app(session, ranking=False, debounce=0.0, final_evaluations=20)
     async with app.run_test(size=size) as pilot:
         await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                      and app.screen.phase == "answer", "question 1")
@@ -76,7 +78,7 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
 async def test_a_failed_save_and_a_key_while_busy_are_said_on_the_study_screen(
         tmp_path: Path) -> None:
     session = _session(tmp_path / "p10.json")
-    app = StudyApp(session, ranking=False, debounce=0.0, final_evaluations=20)
+    app = make_study_app(session, ranking=False, debounce=0.0, final_evaluations=20)
     async with app.run_test(size=(100, 30)) as pilot:
         await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                      and app.screen.phase == "answer", "question 1")

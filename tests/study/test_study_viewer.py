@@ -8,7 +8,8 @@ import pytest
 
 from easyq_tui import session as store
 from easyq_tui.commands.study import open_or_create
-from easyq_tui.tui.study import DoneScreen, FinalScreen, StudyQuestionScreen
+from easyq_tui.tui.screens.final import DoneScreen, FinalScreen
+from easyq_tui.tui.screens.study_question import StudyQuestionScreen
 from easyq_tui.viewer import Viewer
 from tests.study.test_study_app import SIZE, _app, _args, _until
 from tests.viewer.fake_client import FakeClient

@@ -1,9 +1,13 @@
-"""The finish screen: what the robot learned, in words, and the trajectory it would now pick."""
+"""The finish screen: what the robot learned, in words, and the trajectory it would now pick.
+
+The best trajectory is found in a learner worker (`BestFound`); the screen then tells the app
+(`BestShown`), which plays it in the viewer.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from rich.table import Table
@@ -12,10 +16,10 @@ from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
-from textual.screen import Screen
 from textual.widgets import Footer, Static
 
-from easyq_tui.tui.messages import BestFound, LearnerFailed
+from easyq_tui.tui.messages import BestFound, BestShown, LearnerFailed
+from easyq_tui.tui.screens.base import SessionScreen
 from easyq_tui.tui.text import (
     COLOR_W_NEG,
     COLOR_W_POS,
@@ -26,9 +30,10 @@ from easyq_tui.tui.text import (
     weights_in_words,
     with_unit,
 )
+from easyq_tui.tui.workers import LEARNER, guarded
 
 if TYPE_CHECKING:
-    from easyq_tui.tui.app import EasyqApp
+    from easyq_tui.tui.protocols import SessionView
 
 
 VERDICT_NOTE = f"more/less is better: {CREDIBLE:.0%} sure of the sign"
@@ -89,20 +94,20 @@ def best_text(names: Sequence[str], index: int, raw: np.ndarray, units: Sequence
     return f"The pool's best trajectory under what you taught it: [b]#{index}[/b]\n{values}"
 
 
-def posterior_w(session: Any) -> np.ndarray:
+def posterior_w(session: SessionView) -> np.ndarray:
     """(M, d) the posterior samples of w of the session's first learner (what `belief` shows)."""
     return np.asarray(session.samples[session.config.methods[0]].w, dtype=np.float64)
 
 
-class FinishScreen(Screen[None]):
+class FinishScreen(SessionScreen):
     """What was learned, the number of questions, why it stopped, the best trajectory."""
 
     BINDINGS = [
-        Binding("r", "replay", "Replay best"),
+        Binding("r", "app.replay_viewer", "Replay best"),
         Binding("question_mark", "help", "Help", key_display="?"),
     ]
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: SessionView) -> None:
         """Args:
         session: The finished (or quit) `engine.LoopSession`.
         """
@@ -110,10 +115,6 @@ class FinishScreen(Screen[None]):
         self.session = session
         self.names = tuple(session.scene.feature_names)
         self.best: int | None = None
-
-    @property
-    def easyq(self) -> EasyqApp:
-        return self.app  # type: ignore[return-value]
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="finish-body"):
@@ -144,14 +145,15 @@ class FinishScreen(Screen[None]):
         )
         self.find_best()
 
-    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def find_best(self) -> None:
         """The pool trajectory with the highest reward under the posterior mean."""
-        try:
+
+        def job() -> None:
             index = int(self.session.best_index())
             self.post_message(BestFound(index, np.asarray(self.session.pool.features[index])))
-        except Exception as exc:  # noqa: BLE001 - shown, nothing is lost
-            self.post_message(LearnerFailed(str(exc) or type(exc).__name__))
+
+        guarded(self, job)
 
     @on(BestFound)
     def show_best(self, message: BestFound) -> None:
@@ -159,17 +161,16 @@ class FinishScreen(Screen[None]):
         scene = self.session.scene
         raw = scene.raw_from_normalised(message.features)
         text = best_text(self.names, message.index, raw, scene.feature_units)
-        if self.easyq.viewer is not None:
+        if self.shell.has_viewer:
             text += "\n(playing in the 3D view; r replays it)"
         self.query_one("#best", Static).update(text)
-        self.easyq.show_best_in_viewer(message.index)
+        self.post_message(BestShown(message.index,
+                                    f"The best trajectory under what you taught it (#{message.index})",
+                                    "The session is finished; its answers are saved."))
 
     @on(LearnerFailed)
     def best_failed(self, message: LearnerFailed) -> None:
         self.query_one("#best", Static).update(f"Could not find the best trajectory: {message.error}")
-
-    def action_replay(self) -> None:
-        self.easyq.replay_in_viewer()
 
     def action_help(self) -> None:
         from easyq_tui.tui.screens.help import HelpScreen

@@ -1,20 +1,22 @@
 """The question screen: A or B (or About Equal), what differs, what the robot believes.
 
 The learner's work (posterior update, choosing the next pair) runs in one thread worker at a
-time (group "learner"); it ends by posting `QuestionReady`. Answer keys are not taken while a
+time (`workers.LEARNER`); it ends by posting `QuestionReady`. Answer keys are not taken while a
 question is being computed, so every answer belongs to the question the person saw; the screen
 says so when a key was not taken.
 
 Quitting never waits for a search (the choice of the next question): only for a save in
 progress. The search itself runs in a daemon thread that the worker waits for in short
 slices, so a cancelled worker (on quit) returns at once and the search is abandoned
-(`wait_cancellable`).
+(`wait_cancellable`). The screen tells the app what it shows (`QuestionShown`) and when the
+session is over (`SessionFinished`); the app shows it in the viewer and switches screens.
 """
 
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from rich.markup import escape
 from rich.text import Text
@@ -31,15 +33,20 @@ from easyq_tui.tui.messages import (
     AnswerRecorded,
     AnswerUndone,
     LearnerFailed,
+    QuestionDrawn,
     QuestionReady,
+    QuestionShown,
     SessionFinished,
 )
+from easyq_tui.tui.screens.base import SessionScreen
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
-from easyq_tui.tui.workers import Abandoned, wait_cancellable
+from easyq_tui.tui.workers import LEARNER, ask_next, guarded
 
 if TYPE_CHECKING:
-    from easyq_tui.tui.app import EasyqApp
+    from easyq_tui.engine import Question
+    from easyq_tui.session import QueryRecord
+    from easyq_tui.tui.protocols import SessionView
 
 STOP_REASON_THEOREM = "the best question was no longer worth its cost (Theorem 3)"
 STOP_REASON_PERSON = "you chose to finish"
@@ -58,7 +65,7 @@ METHOD_WORDS = {
 }
 
 
-def prediction_text(question: Any) -> str:
+def prediction_text(question: Question) -> str:
     """The expected information of a question and the predicted chance of each answer."""
     probs = question.probs
     parts = [f"[{COLOR_A}]A[/] {percent(probs.get('A', 0.0))}", f"[{COLOR_B}]B[/] {percent(probs.get('B', 0.0))}"]
@@ -67,7 +74,7 @@ def prediction_text(question: Any) -> str:
     return f"Expected information [b]{question.info_gain:.2f} bits[/b] · chance {'  '.join(parts)}"
 
 
-def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def answer_history(records: Sequence[QueryRecord]) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(bits, costs) of each answered question, from the session's records."""
     return (
         tuple(float(r.info_gain) for r in records),
@@ -75,7 +82,7 @@ def answer_history(records: list[Any]) -> tuple[tuple[float, ...], tuple[float, 
     )
 
 
-def show_network_warning(screen: Screen[Any], warning: str | None) -> None:
+def show_network_warning(screen: Screen[None], warning: str | None) -> None:
     """Show (or hide) the persistent "visible on the network" line of `question_layout`."""
     line = screen.query_one("#network", Static)
     line.display = bool(warning)
@@ -97,7 +104,13 @@ def question_layout() -> ComposeResult:
         yield InfoHistory(id="history")
 
 
-class QuestionScreen(Screen[None]):
+def viewer_keys(weak: bool) -> str:
+    """The viewer's status line while a question is open."""
+    keys = "1 = A, 2 = B, = about equal" if weak else "1 = A, 2 = B"
+    return f"Answer with the buttons, or in the terminal ({keys})."
+
+
+class QuestionScreen(SessionScreen):
     """Asks one question at a time and sends the answers to the `LoopSession`."""
 
     BINDINGS = [
@@ -108,7 +121,7 @@ class QuestionScreen(Screen[None]):
         # Strict sessions: the same keys say why they do nothing (checked after the two above).
         Binding("equals_sign", "equal_not_offered", show=False),
         Binding("0", "equal_not_offered", show=False),
-        Binding("r", "replay", "Replay"),
+        Binding("r", "app.replay_viewer", "Replay"),
         Binding("u", "undo", "Undo"),
         Binding("s", "finish", "Finish"),
         Binding("question_mark", "help", "Help", key_display="?"),
@@ -119,27 +132,18 @@ class QuestionScreen(Screen[None]):
     bindings reactive: repainting the whole screen, or recomposing the footer, on each change
     cost 50-60 ms of every answer's latency."""
 
-    saving: str | None = None
-    """What a running worker is saving ("answer B", "undo", "finish"), None when no save is
-    pending: the app waits for it on quit, and a failure before it is confirmed means that
-    nothing was recorded."""
-
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: SessionView) -> None:
         """Args:
         session: The `engine.LoopSession` to ask for.
         """
         super().__init__()
         self.session = session
-        self.question: Any = None
-        """The question on screen (an `engine.Question`), None while none is shown."""
+        self.question: Question | None = None
+        """The question on screen, None while none is shown."""
         self.shown_at = time.monotonic()
         self.names = tuple(session.scene.feature_names)
         self.busy_text = ""
         """What the screen is doing while busy (kept for the "key not taken" line)."""
-
-    @property
-    def easyq(self) -> EasyqApp:
-        return self.app  # type: ignore[return-value]
 
     def compose(self) -> ComposeResult:
         yield from question_layout()
@@ -175,10 +179,6 @@ class QuestionScreen(Screen[None]):
         """A key answered the question on screen."""
         self.post_message(AnswerGiven(answer))
 
-    def action_replay(self) -> None:
-        """Play both options again in the viewer."""
-        self.easyq.replay_in_viewer()
-
     def action_undo(self) -> None:
         """Take back the last answer and ask its question again."""
         if self.busy:
@@ -208,31 +208,14 @@ class QuestionScreen(Screen[None]):
 
     def _post_question(self) -> None:
         """Compute the next question and post it; runs inside a learner worker."""
+        self.post_message(ask_next(self.session))
 
-        def search() -> tuple[Any, Any]:
-            question = self.session.next_question()
-            learner = question.learner if question is not None else None
-            return question, self.session.belief(learner)
-
-        question, belief = wait_cancellable(search)
-        bits, costs = answer_history(self.session.records)
-        self.post_message(QuestionReady(question, belief, bits, costs))
-
-    def _guarded(self, job: Any) -> None:
-        """Run `job` and report any failure as a message instead of killing the app."""
-        try:
-            job()
-        except Abandoned:
-            pass  # the app is quitting: nothing was left unsaved
-        except Exception as exc:  # noqa: BLE001 - shown to the person, the file is intact
-            self.post_message(LearnerFailed(str(exc) or type(exc).__name__))
-
-    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def compute_question(self) -> None:
         """Choose the question to ask now (resume: the same one it would have asked)."""
-        self._guarded(self._post_question)
+        guarded(self, self._post_question)
 
-    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def record_answer(self, answer: str, seconds: float) -> None:
         """Update the posterior with an answer (saved by the session), then choose the next."""
 
@@ -241,9 +224,9 @@ class QuestionScreen(Screen[None]):
             self.post_message(AnswerRecorded(record))
             self._post_question()
 
-        self._guarded(job)
+        guarded(self, job)
 
-    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def undo_answer(self) -> None:
         """Remove the last answer (saved), then show its question again."""
 
@@ -251,9 +234,9 @@ class QuestionScreen(Screen[None]):
             self.post_message(AnswerUndone(self.session.undo()))
             self._post_question()
 
-        self._guarded(job)
+        guarded(self, job)
 
-    @work(thread=True, exclusive=True, group="learner", exit_on_error=False)
+    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def finish_session(self, reason: str) -> None:
         """Mark the session finished (saved)."""
 
@@ -261,7 +244,7 @@ class QuestionScreen(Screen[None]):
             self.session.finish(reason)
             self.post_message(SessionFinished(reason))
 
-        self._guarded(job)
+        guarded(self, job)
 
     # ---- messages (display only) ---------------------------------------------------------
 
@@ -290,7 +273,7 @@ class QuestionScreen(Screen[None]):
         question = message.question
         if question is None:
             if self.session.finished:
-                self.easyq.show_finish()
+                self.post_message(SessionFinished(self.session.stop_reason or ""))
             else:  # every question this session may ask was answered
                 self._set_busy("Finishing…")
                 self.finish_session(STOP_REASON_ALL_ASKED)
@@ -315,9 +298,10 @@ class QuestionScreen(Screen[None]):
         self.query_one(StoppingPanel).remove_class("failed")
         self.busy = False
         self._show_status()
-        self.easyq.show_question_in_viewer(question)
+        self.post_message(QuestionShown(question, f"Question {question.number}: which do you prefer?",
+                                        viewer_keys(question.weak)))
         self.shown_at = time.monotonic()
-        self.call_after_refresh(self.easyq.question_drawn, question.number)
+        self.call_after_refresh(self.post_message, QuestionDrawn(question.number))
 
     @on(AnswerRecorded)
     def answer_saved(self, message: AnswerRecorded) -> None:
@@ -334,8 +318,8 @@ class QuestionScreen(Screen[None]):
 
     @on(SessionFinished)
     def session_finished(self, message: SessionFinished) -> None:
+        """Saved; the app puts the finish screen up (the message bubbles on to it)."""
         self.saving = None
-        self.easyq.show_finish()
 
     @on(LearnerFailed)
     def learner_failed(self, message: LearnerFailed) -> None:
@@ -391,14 +375,14 @@ class QuestionScreen(Screen[None]):
         panel.clear(Text.from_markup(text))
         panel.set_class(failed, "failed")
 
-    def _show_question_keys(self, question: Any) -> None:
+    def _show_question_keys(self, question: Question) -> None:
         self.query_one("#question-panel").border_subtitle = (
             "1 = A   2 = B" + ("   = About equal" if question.weak else ""))
 
     def _show_status(self) -> None:
         """One line, most important first: the viewer's address survives a narrow terminal."""
         config = self.session.config
-        url = self.easyq.viewer_url
+        url = self.shell.viewer_url
         weak = self.question.weak if self.question is not None else config.query_type == "weak"
         method = self.question.method if self.question is not None else config.methods[0]
         parts = [

@@ -1,23 +1,29 @@
-"""Replay: step through an answered session read-only, question by question (← / →)."""
+"""Replay: step through an answered session read-only, question by question (← / →).
+
+Each step is a lookup of stored data; the screen tells the app (`PairShown`), which shows the
+pair in the viewer with its buttons off.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from rich.markup import escape
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.reactive import reactive
-from textual.screen import Screen
 from textual.widgets import Footer, Static
 
+from easyq_tui.tui.messages import PairShown
+from easyq_tui.tui.screens.base import SessionScreen
 from easyq_tui.tui.screens.question import answer_history, question_layout, show_network_warning
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory
 
 if TYPE_CHECKING:
-    from easyq_tui.tui.app import EasyqApp
+    from easyq_tui.session import QueryRecord
+    from easyq_tui.tui.protocols import SessionView
 
 REPLAY_HELP = """\
 [b]Replay[/b]: the answered questions of a session, one at a time, read-only.
@@ -43,7 +49,7 @@ NO_ANSWERS = "This session has no answers yet"
 ANSWER_WORDS = {"A": f"[{COLOR_A}]A[/]", "B": f"[{COLOR_B}]B[/]", "equal": "About equal"}
 
 
-def record_text(record: Any) -> str:
+def record_text(record: QueryRecord) -> str:
     """What was asked and answered: the expected information, predictions and the answer."""
     probs = record.probs
     predicted = f"[{COLOR_A}]A[/] {percent(probs.get('A', 0.0))}  [{COLOR_B}]B[/] {percent(probs.get('B', 0.0))}"
@@ -55,7 +61,7 @@ def record_text(record: Any) -> str:
     )
 
 
-class ReplayScreen(Screen[None]):
+class ReplayScreen(SessionScreen):
     """One answered question at a time and how the belief moved with its answer."""
 
     BINDINGS = [
@@ -63,24 +69,20 @@ class ReplayScreen(Screen[None]):
         Binding("right", "step(1)", "Next"),
         Binding("home", "go(0)", "First", show=False),
         Binding("end", "go(-1)", "Last", show=False),
-        Binding("r", "replay", "Replay"),
+        Binding("r", "app.replay_viewer", "Replay"),
         Binding("question_mark", "help", "Help", key_display="?"),
     ]
 
     index: reactive[int] = reactive(0, init=False, repaint=False)
     """0-based index of the record on screen."""
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: SessionView) -> None:
         """Args:
         session: An `engine.LoopSession` opened read-only.
         """
         super().__init__()
         self.session = session
         self.names = tuple(session.scene.feature_names)
-
-    @property
-    def easyq(self) -> EasyqApp:
-        return self.app  # type: ignore[return-value]
 
     def compose(self) -> ComposeResult:
         yield from question_layout()
@@ -107,9 +109,6 @@ class ReplayScreen(Screen[None]):
 
     def watch_index(self, index: int) -> None:
         self._show(index)
-
-    def action_replay(self) -> None:
-        self.easyq.replay_in_viewer()
 
     def action_help(self) -> None:
         from easyq_tui.tui.screens.help import HelpScreen
@@ -143,11 +142,12 @@ class ReplayScreen(Screen[None]):
         bits, costs = answer_history(self.session.records[: k + 1])
         self.query_one(InfoHistory).show(bits, costs)
         self._show_status()
-        self.easyq.show_record_in_viewer(record)
+        self.post_message(PairShown(int(i), int(j), f"Question {record.number}: answered {record.answer}",
+                                    "Replay: read-only.", weak=bool(record.weak)))
 
     def _show_status(self) -> None:
         n = len(self.session.records)
-        url = self.easyq.viewer_url
+        url = self.shell.viewer_url
         parts = [
             f"[b]Replay[/b] {self.index + 1}/{n}" if n else f"[b]Replay[/b] ({NO_ANSWERS.lower()})",
             str(self.session.path),
