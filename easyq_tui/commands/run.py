@@ -7,6 +7,14 @@ resumes one exactly where it stopped (its configuration comes from the file).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load time
+    from rich.progress import Progress, TaskID
+
+    from easyq_tui.engine import LoopSession
+    from easyq_tui.scenes import Scene
+    from easyq_tui.viewer import Viewer
 
 HELP = "answer easy questions in the terminal; the robot learns what you want"
 
@@ -90,7 +98,7 @@ def check_conflicts(path: object, config: object, given: dict[str, object]) -> N
             same = value == stored
         if not same:
             shown = ",".join(stored) if isinstance(stored, tuple) else stored
-            mine = ",".join(value) if isinstance(value, tuple) else value  # type: ignore[arg-type]
+            mine = ",".join(value) if isinstance(value, tuple) else value
             raise EasyqError(
                 f"{path}: {FLAGS[name]} {mine} conflicts with the session's {name} {shown} "
                 "(a resumed session keeps its own configuration)"
@@ -101,11 +109,11 @@ class PoolProgress:
     """A rich progress bar on stderr, shown only if the pool is really being built."""
 
     def __init__(self) -> None:
-        self._bar = None
-        self._task = None
+        self._bar: Progress | None = None
+        self._task: TaskID | None = None
 
     def __call__(self, done: int, total: int) -> None:
-        if self._bar is None:
+        if self._bar is None or self._task is None:
             from rich.console import Console
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
@@ -122,7 +130,7 @@ class PoolProgress:
             self._bar.stop()
 
 
-def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
+def open_session(args: argparse.Namespace, progress: PoolProgress) -> LoopSession:
     """Resume `--session` if it exists, else create a new session from the flags.
 
     Everything is checked before the pool is built: the flags, the file (and its lock), the
@@ -151,7 +159,7 @@ def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
                               before_pool=before_pool)
 
 
-def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
+def make_viewer(args: argparse.Namespace, scene: Scene) -> Viewer | None:
     """The 3D viewer (unstarted), or None with --no-viewer or when it cannot be loaded."""
     import sys
 
@@ -165,7 +173,7 @@ def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
     warning = host_warning(args.host)
     if warning:
         sys.stderr.write(warning + "\n")
-    return Viewer(scene, host=args.host, port=args.port)  # type: ignore[arg-type]
+    return Viewer(scene, host=args.host, port=args.port)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -178,15 +186,15 @@ def main(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     try:
-        viewer = make_viewer(args, session.scene)  # type: ignore[attr-defined]
+        viewer = make_viewer(args, session.scene)
         code = make_app(session, viewer=viewer).run()
     finally:
-        deleted = session.close()  # type: ignore[attr-defined]
-    n = len(session.records)  # type: ignore[attr-defined]
+        deleted = session.close()
+    n = len(session.records)
     if deleted:
-        print(f"no answers: nothing saved (the new session file {session.path} was removed)")  # type: ignore[attr-defined]
+        print(f"no answers: nothing saved (the new session file {session.path} was removed)")
         return 1 if code is None else int(code)
-    print(f"{n} answer{'s' if n != 1 else ''} saved in {session.path}")  # type: ignore[attr-defined]
-    if not session.finished:  # type: ignore[attr-defined]
-        print(f"resume with: easyq run --session {session.path}")  # type: ignore[attr-defined]
+    print(f"{n} answer{'s' if n != 1 else ''} saved in {session.path}")
+    if not session.finished:
+        print(f"resume with: easyq run --session {session.path}")
     return 1 if code is None else int(code)

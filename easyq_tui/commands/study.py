@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load time
+    from collections.abc import Callable
+
+    from easyq_tui.engine import LoopSession, SessionConfig
 
 HELP = "user study: 15 volume-removal + 15 information-gain questions, blind, with the paper's items"
 
@@ -38,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "longer than 30 s")
 
 
-def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, ANN201
+def open_or_create(args: argparse.Namespace,
+                   progress: Callable[[int, int], None] | None = None) -> LoopSession:
     """The study session the arguments name: resumed when its file exists, new otherwise.
 
     Raises:
@@ -52,7 +59,7 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     from easyq_tui.engine import LoopSession
     from easyq_tui.errors import EasyqError
 
-    def before_pool(config) -> None:  # noqa: ANN001
+    def before_pool(config: SessionConfig) -> None:
         estimate.check(config, force=getattr(args, "force", False))
 
     path = Path(args.session) if args.session else None

@@ -174,13 +174,15 @@ class EasyqApp(App[int]):
         step = study.next_step(plan.session, ranking=plan.ranking).kind
         self.steps.append(step)
         session = plan.session
-        screen = {
-            "ranking": lambda: RankingScreen(session),
-            "question": lambda: StudyQuestionScreen(session),
-            "items": lambda: StudyQuestionScreen(session),
-            "final": lambda: FinalScreen(session, evaluations=plan.final_evaluations),
-            "done": lambda: DoneScreen(session),
-        }[step]()
+        screen: SessionScreen
+        if step == "ranking":
+            screen = RankingScreen(session)
+        elif step in ("question", "items"):
+            screen = StudyQuestionScreen(session)
+        elif step == "final":
+            screen = FinalScreen(session, evaluations=plan.final_evaluations)
+        else:
+            screen = DoneScreen(session)
         if len(self.screen_stack) > 1:
             self.switch_screen(screen)
         else:

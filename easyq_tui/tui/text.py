@@ -144,7 +144,7 @@ def prior_spread(d: int) -> float:
     w/|w| is then uniform on the unit sphere, whose components have mean 0 and variance 1/d
     (the d squared components sum to 1 and are exchangeable).
     """
-    return 1.0 / np.sqrt(d)
+    return float(1.0 / np.sqrt(d))
 
 
 def unit_weights(w: np.ndarray) -> np.ndarray:

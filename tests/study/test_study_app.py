@@ -21,6 +21,7 @@ from easyq_tui.tui.app import EasyqApp, make_study_app
 from easyq_tui.tui.screens.final import DoneScreen, FinalScreen
 from easyq_tui.tui.screens.ranking import RankingScreen
 from easyq_tui.tui.screens.study_question import StudyQuestionScreen
+from tests.tui.helpers import save_threads
 
 pytestmark = pytest.mark.slow
 SIZE = (110, 36)
@@ -82,6 +83,7 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
     session = open_or_create(_args(path))
     schedule = session.config.schedule
     assert Counter(schedule) == {"volume": 2, "information": 2}
+    threads = save_threads(session)
     app = _app(session)
     seen: list[str] = []
     answers = [("1", "6", "y"), ("2", "2", "n"), ("1", "7", "y"), ("2", "3", "n")]
@@ -101,6 +103,8 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
         await _until(pilot, lambda: isinstance(app.screen, DoneScreen), "the end")
         assert "thank you" in _screen_text(app)
     assert app.steps == ["ranking", "question", "final", "done"]
+    # Ranking, 4 answers, 4 × items, the final pair, the rating, finishing: all in workers.
+    assert len(threads) >= 12 and "MainThread" not in threads, threads
     # Blind: no screen the participant saw says which method asked.
     for text in [*seen, final_text]:
         for word in WORDS_THAT_TELL:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from easyq_tui import session as store
 from easyq_tui.commands.study import open_or_create
 from easyq_tui.tui.app import make_study_app
 from easyq_tui.tui.screens.final import FinalScreen
@@ -73,6 +74,21 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
         await pilot.press("5")
         assert "your key 5 was not taken" in text_of(pilot, "#items")
         assert app.session.meta["study"]["final"].get("rating") is None
+        if size != (80, 24):
+            return
+        # A rating whose save fails is said NOT saved, and the pair can be rated again.
+        app.screen.preparing = False
+        session.path.unlink()
+        session.path.mkdir()
+        await pilot.press("6")
+        await _until(pilot, lambda: bool(app.errors), "the failed save", errors=True)
+        await _until(pilot, lambda: app.screen.ready, "the pair open again", errors=True)
+        assert "NOT saved" in text_of(pilot, "#items")
+        assert app.session.meta["study"]["final"].get("rating") is None
+        session.path.rmdir()
+        await pilot.press("3")
+        await _until(pilot, lambda: app.session.finished, "the study finished", errors=True)
+    assert store.load(session.path).meta["study"]["final"]["rating"] == 3
 
 
 async def test_a_failed_save_and_a_key_while_busy_are_said_on_the_study_screen(

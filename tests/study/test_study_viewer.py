@@ -28,19 +28,23 @@ async def test_browser_buttons_answer_and_the_final_pair_is_shown(tmp_path: Path
         async with app.run_test(size=SIZE) as pilot:
             await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                          and app.screen.phase == "answer", "question 1")
-            assert viewer.gui["B"].visible and "Question 1 of 2" in viewer.gui["title"].content
+            # The app shows it in the viewer from the viewer's own thread, just after the terminal.
+            await _until(pilot, lambda: viewer.gui["B"].visible
+                         and "Question 1 of 2" in viewer.gui["title"].content, "question 1 shown")
             client.click(viewer.gui["B"]._impl.uuid)
             await _until(pilot, lambda: app.screen.phase == "easy", "the items after a click")
             # The items are answered in the terminal; the browser buttons are hidden meanwhile.
-            assert not viewer.gui["A"].visible and not viewer.gui["B"].visible
-            assert "in the terminal" in viewer.gui["status"].content
+            await _until(pilot, lambda: not viewer.gui["A"].visible and not viewer.gui["B"].visible
+                         and "in the terminal" in viewer.gui["status"].content, "the buttons off")
             await pilot.press("5", "y")
             await _until(pilot, lambda: app.screen.phase == "answer", "question 2")
-            assert "Question 2 of 2" in viewer.gui["title"].content
+            await _until(pilot, lambda: "Question 2 of 2" in viewer.gui["title"].content,
+                         "question 2 shown")
             await pilot.press("1", "3", "n")
             await _until(pilot, lambda: isinstance(app.screen, FinalScreen) and app.screen.ready,
                          "the final pair")
-            assert "Final" in viewer.gui["title"].content and not viewer.gui["A"].visible
+            await _until(pilot, lambda: "Final" in viewer.gui["title"].content
+                         and not viewer.gui["A"].visible, "the final pair shown")
             await pilot.press("7")
             await _until(pilot, lambda: isinstance(app.screen, DoneScreen), "the end")
     finally:

@@ -40,3 +40,27 @@ def footer_keys(pilot: Pilot[Any]) -> dict[str, bool]:
     from textual.widgets._footer import FooterKey
 
     return {key.description: not key.has_class("-disabled") for key in pilot.app.screen.query(FooterKey)}
+
+
+SAVING_CALLS = ("answer", "undo", "finish", "annotate_last", "set_meta")
+"""The session's calls that write its file."""
+
+
+def save_threads(session: Any) -> list[str]:
+    """Wrap the session's saving calls: the list gets the name of the thread each one ran on.
+
+    The app runs on the main thread; a save there would be a save inside a key handler (or
+    another handler), which a slow disk turns into keys that do nothing.
+    """
+    import threading
+
+    threads: list[str] = []
+    for name in SAVING_CALLS:
+        original = getattr(session, name)
+
+        def wrapper(*args: Any, _original: Any = original, **kwargs: Any) -> Any:
+            threads.append(threading.current_thread().name)
+            return _original(*args, **kwargs)
+
+        setattr(session, name, wrapper)
+    return threads

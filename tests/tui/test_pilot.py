@@ -19,7 +19,7 @@ from easyq_tui.tui.screens.question import (
 from easyq_tui.tui.screens.replay import NO_ANSWERS, ReplayScreen
 from easyq_tui.tui.widgets.stopping import stopping_text
 from easyq_tui.viewer import Viewer
-from tests.tui.helpers import footer_keys, screen_text, settle, text_of
+from tests.tui.helpers import footer_keys, save_threads, screen_text, settle, text_of
 
 SIZE = (100, 30)
 
@@ -55,6 +55,7 @@ def shown_pair(pilot) -> tuple[int, int]:
 
 async def test_weak_session_answers_undo_and_finish(new_session) -> None:
     session = new_session()
+    threads = save_threads(session)
     messages: list[object] = []
     app = make_app(session)
     async with app.run_test(size=SIZE, message_hook=messages.append) as pilot:
@@ -89,6 +90,8 @@ async def test_weak_session_answers_undo_and_finish(new_session) -> None:
         assert "You answered 3 questions." in summary
         assert STOP_REASON_PERSON in summary
         assert "#" in text_of(pilot, "#best")  # the best trajectory of the pool
+    # 4 answers, the undo and finishing, each saved in a worker, never on the event loop.
+    assert len(threads) == 6 and "MainThread" not in threads, threads
     reopened = LoopSession.open(session.path)
     assert reopened.finished and reopened.stop_reason == STOP_REASON_PERSON
 

@@ -116,7 +116,10 @@ class StudyQuestionScreen(StudyScreen):
 
     @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def record_answer(self, answer: str, seconds: float) -> None:
-        guarded(self, lambda: self.post_message(AnswerRecorded(self.session.answer(answer, seconds))))
+        def job() -> None:
+            self.post_message(AnswerRecorded(self.session.answer(answer, seconds)))
+
+        guarded(self, job)
 
     @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def undo_answer(self) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 from textual_plotext import PlotextPlot
 
@@ -27,7 +28,7 @@ class InfoHistory(PlotextPlot):
             if costs:
                 plt.plot(x, list(costs), marker=".", color="red")
             step = max(len(x) // 5, 1)
-            plt.xticks(x[::step])
+            plt.xticks(cast("list[float]", x[::step]))  # ints: labelled "2", not "2.0"
             plt.xlim(0.5, len(x) + 0.5)
         else:
             plt.xticks([])

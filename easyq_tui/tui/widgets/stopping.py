@@ -51,7 +51,7 @@ class StoppingPanel(Static):
         self.set_class(not worth, "not-worth")
         self.update(stopping_text(info_gain, cost, stop_value, worth), layout=False)
 
-    def clear(self, text: str = "") -> None:
+    def clear(self, text: str | Text = "") -> None:
         """Show a plain line (while computing, or when finished)."""
         self.remove_class("not-worth")
         self.update(text, layout=False)
