@@ -48,3 +48,25 @@ async def test_browser_click_answers_and_finish_shows_the_best(new_session) -> N
         finally:
             await asyncio.to_thread(client.close)
     assert [r.answer for r in session.records] == ["B"]
+
+
+async def test_a_viewer_that_cannot_start_leaves_the_terminal_working(new_session) -> None:
+    from easyq_tui.tui.messages import ViewerFailed
+
+    session = new_session()
+    viewer = Viewer(session.scene, host="192.0.2.1", port=0)  # TEST-NET: not this machine's
+    failures: list[ViewerFailed] = []
+    app = make_app(session, viewer=viewer)
+    async with app.run_test(size=(100, 30), message_hook=lambda m: isinstance(m, ViewerFailed)
+                            and failures.append(m)) as pilot:
+        await settle(pilot)
+        await until(pilot, lambda: not app.has_viewer, "the viewer dropped")
+        assert failures and failures[0].fatal and "192.0.2.1" in failures[0].error
+        assert app.viewer_url is None and "no 3D view" in text_of(pilot, "#status")
+        await pilot.press("2")
+        await settle(pilot)
+        assert [r.answer for r in session.records] == ["B"]
+        await pilot.press("r", "s")  # replay says there is no viewer; finishing works
+        await settle(pilot)
+        assert isinstance(app.screen, FinishScreen)
+        assert "3D view" not in text_of(pilot, "#best")  # it does not claim to play it
