@@ -1,1 +1,1 @@
-"""The interactive session in the terminal (Textual). Entry point: `make_app`."""
+"""The terminal app (Textual) of `easyq run`, `easyq replay` and `easyq study`: `app.make_app`, `app.make_study_app`."""

@@ -1,1 +1,3 @@
-"""The screens of the interactive session: question, finish, replay and help."""
+"""The screens: `easyq run` (question, finish, help), `easyq replay` (replay) and `easyq study`
+(ranking, study_question, final; shared parts in study_base). None imports the app: they post
+messages (`tui.messages`) and read the app through `tui.protocols.AppView`."""
