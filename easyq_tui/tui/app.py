@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -255,12 +256,17 @@ class EasyqApp(App[int]):
 
     def action_replay_viewer(self) -> None:
         """Key `r`: play what is shown in the viewer again from the start."""
-        viewer = self.viewer
-        if viewer is None or self.viewer_url is None or self.link is None:
+        if self.viewer is None or self.viewer_url is None:
             if self.study is None:  # the participant is not told about options of the command
                 self.notify("No 3D viewer is running (it was started with --no-viewer?).", timeout=3)
             return
-        self.link.call(viewer.replay)
+        self._to_viewer(lambda viewer: viewer.replay())
+
+    def _to_viewer(self, job: Callable[[ViewerFacade], None]) -> None:
+        """Run `job(viewer)` on the viewer's thread, after the calls before it; none without one."""
+        viewer, link = self.viewer, self.link
+        if viewer is not None and link is not None:
+            link.call(lambda: job(viewer))
 
     def _rollout(self, option: int | np.ndarray) -> Rollout:
         """A pool trajectory's poses (cached by the session), or those of (z,) controls."""
@@ -271,11 +277,9 @@ class EasyqApp(App[int]):
 
     @on(QuestionShown)
     def _question_shown(self, message: QuestionShown) -> None:
-        viewer, question = self.viewer, message.question
-        if viewer is None or self.link is None:
-            return
+        question = message.question
 
-        def job() -> None:
+        def job(viewer: ViewerFacade) -> None:
             a, b = self._rollout(question.i), self._rollout(question.j)
             viewer.set_answer_handler(self._answer_from_viewer)
             if message.details:
@@ -286,47 +290,35 @@ class EasyqApp(App[int]):
                 viewer.show_pair(a, b, title=message.title, weak=bool(question.weak))
             viewer.set_status(message.status)
 
-        self.link.call(job)
+        self._to_viewer(job)
 
     @on(PairShown)
     def _pair_shown(self, message: PairShown) -> None:
-        viewer = self.viewer
-        if viewer is None or self.link is None:
-            return
-
-        def job() -> None:
+        def job(viewer: ViewerFacade) -> None:
             a, b = self._rollout(message.a), self._rollout(message.b)
             viewer.set_answer_handler(None)
             viewer.show_pair(a, b, title=message.title, weak=message.weak)
             viewer.set_status(message.status)
 
-        self.link.call(job)
+        self._to_viewer(job)
 
     @on(BestShown)
     def _best_shown(self, message: BestShown) -> None:
-        viewer = self.viewer
-        if viewer is None or self.link is None:
-            return
-
-        def job() -> None:
+        def job(viewer: ViewerFacade) -> None:
             viewer.set_answer_handler(None)
             viewer.show_single(self._rollout(message.index), title=message.title)
             viewer.set_status(message.status)
 
-        self.link.call(job)
+        self._to_viewer(job)
 
     @on(AnswersClosed)
     def _answers_closed(self, message: AnswersClosed) -> None:
-        viewer = self.viewer
-        if viewer is None or self.link is None:
-            return
-
-        def job() -> None:
+        def job(viewer: ViewerFacade) -> None:
             viewer.set_answer_handler(None)
             if message.status is not None:
                 viewer.set_status(message.status)
 
-        self.link.call(job)
+        self._to_viewer(job)
 
 
 def network_warning(viewer: ViewerFacade | None) -> str | None:

@@ -14,8 +14,7 @@ import numpy as np
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Vertical
-from textual.widgets import Footer, Static
+from textual.widgets import Static
 
 from easyq_tui import study
 from easyq_tui.tui.messages import AnswersClosed, FinalReady, PairShown, SessionFinished
@@ -26,6 +25,7 @@ from easyq_tui.tui.screens.study_base import (
     StudyScreen,
     likert_scale,
     pair_layout,
+    text_layout,
 )
 from easyq_tui.tui.workers import LEARNER, guarded, wait_cancellable
 
@@ -146,10 +146,7 @@ class DoneScreen(StudyScreen):
     """The end: thanks, and where the answers are."""
 
     def compose(self) -> ComposeResult:
-        yield Static(id="study-status")
-        with Vertical(id="panel"):
-            yield Static(id="done")
-        yield Footer()
+        yield from text_layout("done")
 
     def on_mount(self) -> None:
         self.query_one("#panel").border_title = "Done"

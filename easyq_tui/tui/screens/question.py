@@ -38,10 +38,10 @@ from easyq_tui.tui.messages import (
     QuestionShown,
     SessionFinished,
 )
-from easyq_tui.tui.screens.base import SessionScreen
+from easyq_tui.tui.screens.base import AskingScreen
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
-from easyq_tui.tui.workers import LEARNER, ask_next, guarded
+from easyq_tui.tui.workers import LEARNER, guarded
 
 if TYPE_CHECKING:
     from easyq_tui.engine import Question
@@ -110,7 +110,7 @@ def viewer_keys(weak: bool) -> str:
     return f"Answer with the buttons, or in the terminal ({keys})."
 
 
-class QuestionScreen(SessionScreen):
+class QuestionScreen(AskingScreen["SessionView"]):
     """Asks one question at a time and sends the answers to the `LoopSession`."""
 
     BINDINGS = [
@@ -206,15 +206,6 @@ class QuestionScreen(SessionScreen):
 
     # ---- workers (the only place the learner runs) --------------------------------------
 
-    def _post_question(self) -> None:
-        """Compute the next question and post it; runs inside a learner worker."""
-        self.post_message(ask_next(self.session))
-
-    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
-    def compute_question(self) -> None:
-        """Choose the question to ask now (resume: the same one it would have asked)."""
-        guarded(self, self._post_question)
-
     @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def record_answer(self, answer: str, seconds: float) -> None:
         """Update the posterior with an answer (saved by the session), then choose the next."""
@@ -222,16 +213,6 @@ class QuestionScreen(SessionScreen):
         def job() -> None:
             record = self.session.answer(answer, seconds)
             self.post_message(AnswerRecorded(record))
-            self._post_question()
-
-        guarded(self, job)
-
-    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
-    def undo_answer(self) -> None:
-        """Remove the last answer (saved), then show its question again."""
-
-        def job() -> None:
-            self.post_message(AnswerUndone(self.session.undo()))
             self._post_question()
 
         guarded(self, job)

@@ -8,12 +8,11 @@ from typing import TYPE_CHECKING, Any
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Vertical
-from textual.widgets import Footer, Static
+from textual.widgets import Static
 
 from easyq_tui import study
 from easyq_tui.tui.messages import StepDone
-from easyq_tui.tui.screens.study_base import StudyScreen
+from easyq_tui.tui.screens.study_base import StudyScreen, text_layout
 from easyq_tui.tui.workers import LEARNER, guarded
 
 if TYPE_CHECKING:
@@ -36,10 +35,7 @@ class RankingScreen(StudyScreen):
         self.started = time.monotonic()
 
     def compose(self) -> ComposeResult:
-        yield Static(id="study-status")
-        with Vertical(id="panel"):
-            yield Static(id="ranking")
-        yield Footer()
+        yield from text_layout("ranking")
 
     def on_mount(self) -> None:
         self.query_one("#panel").border_title = "Before we start"

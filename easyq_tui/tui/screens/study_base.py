@@ -55,6 +55,14 @@ def pair_layout() -> ComposeResult:
     yield Footer()
 
 
+def text_layout(body: str) -> ComposeResult:
+    """The status line and one framed text, `#body`: the ranking and the end."""
+    yield Static(id="study-status")
+    with Vertical(id="panel"):
+        yield Static(id=body)
+    yield Footer()
+
+
 class StudyScreen(SessionScreen):
     """Shared: the session, a status line, and keys ignored right after a new prompt."""
 

@@ -27,9 +27,10 @@ from easyq_tui.tui.messages import (
     QuestionShown,
     StepDone,
 )
+from easyq_tui.tui.screens.base import AskingScreen
 from easyq_tui.tui.screens.study_base import LIKERT_KEYS, StudyScreen, likert_scale, pair_layout
 from easyq_tui.tui.text import COLOR_A, COLOR_B
-from easyq_tui.tui.workers import LEARNER, ask_next, guarded
+from easyq_tui.tui.workers import LEARNER, guarded
 
 if TYPE_CHECKING:
     from easyq_tui.engine import LoopSession, Question
@@ -38,7 +39,7 @@ if TYPE_CHECKING:
 ASK = f"Which do you prefer?  Press [{COLOR_A}]1[/] for A or [{COLOR_B}]2[/] for B."
 
 
-class StudyQuestionScreen(StudyScreen):
+class StudyQuestionScreen(StudyScreen, AskingScreen["LoopSession"]):
     """A or B, then "easy to choose?" (1-7), then "can you tell the difference?" (y/n)."""
 
     BINDINGS = [
@@ -107,25 +108,10 @@ class StudyQuestionScreen(StudyScreen):
         self.undo_answer()
 
     # workers ---------------------------------------------------------------------------
-    def _post_question(self) -> None:
-        self.post_message(ask_next(self.session))
-
-    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
-    def compute_question(self) -> None:
-        guarded(self, self._post_question)
-
     @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
     def record_answer(self, answer: str, seconds: float) -> None:
         def job() -> None:
             self.post_message(AnswerRecorded(self.session.answer(answer, seconds)))
-
-        guarded(self, job)
-
-    @work(thread=True, exclusive=True, group=LEARNER, exit_on_error=False)
-    def undo_answer(self) -> None:
-        def job() -> None:
-            self.post_message(AnswerUndone(self.session.undo()))
-            self._post_question()
 
         guarded(self, job)
 
