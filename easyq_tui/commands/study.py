@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load time
+    from collections.abc import Callable
+
+    from easyq_tui.engine import LoopSession, SessionConfig
 
 HELP = "user study: 15 volume-removal + 15 information-gain questions, blind, with the paper's items"
 
@@ -38,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "longer than 30 s")
 
 
-def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, ANN201
+def open_or_create(args: argparse.Namespace,
+                   progress: Callable[[int, int], None] | None = None) -> LoopSession:
     """The study session the arguments name: resumed when its file exists, new otherwise.
 
     Raises:
@@ -52,7 +59,7 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     from easyq_tui.engine import LoopSession
     from easyq_tui.errors import EasyqError
 
-    def before_pool(config) -> None:  # noqa: ANN001
+    def before_pool(config: SessionConfig) -> None:
         estimate.check(config, force=getattr(args, "force", False))
 
     path = Path(args.session) if args.session else None
@@ -93,7 +100,7 @@ def main(args: argparse.Namespace) -> int:
     """Create or resume the session, start the viewer, run the study screens."""
     import sys
 
-    from easyq_tui.tui.study import StudyApp
+    from easyq_tui.tui.app import make_study_app
 
     def progress(done: int, total: int) -> None:
         sys.stderr.write(f"\rbuilding the pool: {done}/{total}")
@@ -105,15 +112,14 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_viewer:
         from easyq_tui.viewer import Viewer
 
-        viewer = Viewer(session.scene, port=args.port)
-        viewer.start()
+        viewer = Viewer(session.scene, port=args.port)  # the app starts and stops it
     try:
-        app = StudyApp(session, viewer=viewer, ranking=not args.no_ranking,
-                       final_evaluations=args.final_budget)
+        app = make_study_app(session, viewer=viewer, ranking=not args.no_ranking,
+                             final_evaluations=args.final_budget)
         app.run()
     finally:
         if viewer is not None:
-            viewer.stop()
+            viewer.stop()  # idempotent: the app stopped it, unless it never ran
         session.close()  # a study's file is kept: it holds the participant from the start
     step = "complete" if session.finished else "saved; resume with --session"
     print(f"study {step}: {session.path}")

@@ -12,8 +12,11 @@ from pathlib import Path
 
 import pytest
 
+from easyq_tui import session as store
 from easyq_tui.commands.study import open_or_create
-from easyq_tui.tui.study import FinalScreen, StudyApp, StudyQuestionScreen
+from easyq_tui.tui.app import make_study_app
+from easyq_tui.tui.screens.final import FinalScreen
+from easyq_tui.tui.screens.study_question import StudyQuestionScreen
 from tests.tui.helpers import text_of
 
 
@@ -50,7 +53,7 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
         tmp_path: Path, size: tuple[int, int]) -> None:
     session = _session(tmp_path / "p09.json")
     names = tuple(session.scene.feature_names)
-    app = StudyApp(session, ranking=False, debounce=0.0, final_evaluations=20)
+    app = make_study_app(session, ranking=False, debounce=0.0, final_evaluations=20)
     async with app.run_test(size=size) as pilot:
         await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                      and app.screen.phase == "answer", "question 1")
@@ -71,12 +74,27 @@ async def test_the_table_has_its_rows_on_the_first_question_and_the_final_pair(
         await pilot.press("5")
         assert "your key 5 was not taken" in text_of(pilot, "#items")
         assert app.session.meta["study"]["final"].get("rating") is None
+        if size != (80, 24):
+            return
+        # A rating whose save fails is said NOT saved, and the pair can be rated again.
+        app.screen.preparing = False
+        session.path.unlink()
+        session.path.mkdir()
+        await pilot.press("6")
+        await _until(pilot, lambda: bool(app.errors), "the failed save", errors=True)
+        await _until(pilot, lambda: app.screen.ready, "the pair open again", errors=True)
+        assert "NOT saved" in text_of(pilot, "#items")
+        assert app.session.meta["study"]["final"].get("rating") is None
+        session.path.rmdir()
+        await pilot.press("3")
+        await _until(pilot, lambda: app.session.finished, "the study finished", errors=True)
+    assert store.load(session.path).meta["study"]["final"]["rating"] == 3
 
 
 async def test_a_failed_save_and_a_key_while_busy_are_said_on_the_study_screen(
         tmp_path: Path) -> None:
     session = _session(tmp_path / "p10.json")
-    app = StudyApp(session, ranking=False, debounce=0.0, final_evaluations=20)
+    app = make_study_app(session, ranking=False, debounce=0.0, final_evaluations=20)
     async with app.run_test(size=(100, 30)) as pilot:
         await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                      and app.screen.phase == "answer", "question 1")
