@@ -16,7 +16,8 @@ from collections.abc import Sequence
 from easyq_tui import __version__
 from easyq_tui.errors import EasyqError
 
-COMMANDS = ("run", "replay", "view", "pool", "bench", "simulate", "study", "analyze", "normalise")
+COMMANDS = ("run", "replay", "view", "pool", "bench", "simulate", "study", "analyze", "normalise",
+            "export-trajectories")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"easyq {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        module = importlib.import_module(f"easyq_tui.commands.{name}")
+        module = importlib.import_module(f"easyq_tui.commands.{name.replace('-', '_')}")
         command = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(command)
         command.set_defaults(_module=module)

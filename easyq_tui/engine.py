@@ -60,11 +60,20 @@ class SessionConfig:
     """The method that asks question k (the study's blind interleaving)."""
     max_questions: int | None = None
     mode: str = "run"
+    trajectories: str | None = None
+    """Recorded trajectories (a file or folder, `easyq_tui.trajectories`) the questions come
+    from instead of a scene's pool; then `scene` is "recorded" and `pool_size` their number. A
+    relative path is relative to the session file's folder."""
 
     def __post_init__(self) -> None:
         from easyq_tui import scenes
+        from easyq_tui.trajectories import RECORDED
 
-        if self.scene not in scenes.names():
+        if self.trajectories is not None:
+            if self.scene != RECORDED:
+                raise EasyqError(f"a session over recorded trajectories has scene {RECORDED!r}, "
+                                 f"not {self.scene!r}")
+        elif self.scene not in scenes.names():
             raise EasyqError(
                 f"unknown scene {self.scene!r} (choose from {', '.join(scenes.names())})"
             )
@@ -126,6 +135,8 @@ class SessionConfig:
         doc = asdict(self)
         doc["methods"] = list(self.methods)
         doc["schedule"] = None if self.schedule is None else list(self.schedule)
+        if self.trajectories is None:
+            del doc["trajectories"]  # the files of scene sessions stay as they were
         return doc
 
     @classmethod
@@ -196,14 +207,15 @@ class LoopSession:
     """A question-asking session backed by its session file (see the module docstring)."""
 
     def __init__(self, path: Path, config: SessionConfig, record: SessionRecord, pool: Any,
-                 read_only: bool = False, lock: store.SessionLock | None = None) -> None:
+                 read_only: bool = False, lock: store.SessionLock | None = None,
+                 scene: Any = None) -> None:
         from easyq_tui import scenes
 
         self.path = Path(path)
         self.config = config
         self.record = record
         self.pool = pool
-        self.scene = scenes.load(config.scene)
+        self.scene = scene if scene is not None else scenes.load(config.scene)
         self.read_only = read_only
         self._lock = threading.RLock()
         self._question: Question | None = None
@@ -235,7 +247,6 @@ class LoopSession:
                 easyq; nothing is written then.
         """
         from easyq_tui import locations
-        from easyq_tui.pool import load_pool
 
         if path is None:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -253,8 +264,7 @@ class LoopSession:
                                  "another path)")
             if before_pool is not None:
                 before_pool(config)
-            pool = load_pool(config.scene, config.pool_size, config.seed,
-                             workers=os.cpu_count() or 1, progress=progress)
+            scene, pool = _source(config, path, progress)
             rng = _session_rng(config.seed)
             prior = {m: _to_record(_prior(pool.features.shape[1], rng, config, m))
                      for m in config.methods}
@@ -265,7 +275,7 @@ class LoopSession:
                 rng=rng.bit_generator.state,
                 prior=prior,
             )
-            session = cls(path, config, record, pool, lock=lock)
+            session = cls(path, config, record, pool, lock=lock, scene=scene)
             try:
                 store.create(record, path)
             except FileExistsError:
@@ -296,32 +306,37 @@ class LoopSession:
                 left untouched.
         """
         from easyq_tui import scenes
-        from easyq_tui.pool import load_pool
 
         path = Path(path)
         lock = None if read_only else store.SessionLock.acquire(path)
         try:
             record = store.load(path)
-            if record.scene not in scenes.names():
-                raise SessionError(f"{path}: unknown scene {record.scene!r}")
             try:
                 config = SessionConfig.from_json(record.config)
             except SessionError as exc:
                 raise SessionError(f"{path}: {exc}") from None
-            d = scenes.load(config.scene).d
-            if store.dimension(record) != d:
-                raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
-                                   f"the {config.scene} scene has {d}")
+            if config.trajectories is None:
+                if record.scene not in scenes.names():
+                    raise SessionError(f"{path}: unknown scene {record.scene!r}")
+                d = scenes.load(config.scene).d
+                if store.dimension(record) != d:
+                    raise SessionError(f"{path}: its samples have {store.dimension(record)} "
+                                       f"features, the {config.scene} scene has {d}")
             # Everything the file says is checked; only now is the pool loaded (or built).
             if before_pool is not None:
                 before_pool(config)
-            pool = load_pool(config.scene, config.pool_size, config.seed,
-                             workers=os.cpu_count() or 1, progress=progress)
+            scene, pool = _source(config, path, progress)
+            if config.trajectories is not None and (
+                    pool.fingerprint != record.pool.get("fingerprint")
+                    or store.dimension(record) != pool.features.shape[1]):
+                raise SessionError(f"{path}: its trajectories {pool.cache_path} changed since "
+                                   "the session began (their sha256 differs)")
             if pool.fingerprint != record.pool.get("fingerprint"):
                 raise SessionError(f"{path}: made with a different pool (its trajectories are not "
                                    f"this machine's {config.scene} pool of {config.pool_size}, "
                                    f"seed {config.seed})")
-            session = cls(path, config, record, pool, read_only=read_only, lock=lock)
+            session = cls(path, config, record, pool, read_only=read_only, lock=lock,
+                          scene=scene)
         except BaseException:
             if lock is not None:
                 lock.release()
@@ -624,6 +639,24 @@ def _claim(folder: Path, stem: str) -> tuple[Path, store.SessionLock]:
             continue
         return path, lock
     raise EasyqError(f"{folder}: no free session name for {stem}")
+
+
+def _source(config: SessionConfig, path: Path, progress: Progress | None) -> tuple[Any, Any]:
+    """The session's scene and pool: recorded trajectories, or the scene's (cached) pool."""
+    if config.trajectories is not None:
+        from easyq_tui import trajectories
+
+        recorded = trajectories.load(trajectories.resolve(config.trajectories, path))
+        if recorded.size != config.pool_size:
+            raise trajectories.TrajectoriesError(
+                f"{recorded.path}: {recorded.size} trajectories, the session has "
+                f"{config.pool_size} (the file changed since the session began?)")
+        return recorded.scene, recorded.pool(config.seed)
+    from easyq_tui import scenes
+    from easyq_tui.pool import load_pool
+
+    return scenes.load(config.scene), load_pool(config.scene, config.pool_size, config.seed,
+                                                workers=os.cpu_count() or 1, progress=progress)
 
 
 def _session_rng(seed: int) -> np.random.Generator:

@@ -177,7 +177,7 @@ class _Struct(Struct, forbid_unknown_fields=True):
     pass
 
 
-class ConfigDoc(_Struct):
+class ConfigDoc(_Struct, omit_defaults=True):
     """engine.SessionConfig (ranges from easyq_tui.options)."""
 
     scene: Text
@@ -192,6 +192,7 @@ class ConfigDoc(_Struct):
     schedule: Annotated[list[Method], Meta(max_length=options.QUESTIONS_MAX)] | None
     max_questions: Annotated[int, Meta(ge=1, le=options.QUESTIONS_MAX)] | None
     mode: Literal["run", "study"]
+    trajectories: Annotated[str, Meta(min_length=1, max_length=4096)] | None = None
 
 
 class PoolDoc(_Struct):
@@ -586,7 +587,12 @@ def check(record: SessionRecord) -> None:
     from easyq_tui import scenes
 
     config, pool = record.config, record.pool
-    if config["scene"] not in scenes.names():
+    if config.get("trajectories") is not None:
+        from easyq_tui.trajectories import RECORDED
+
+        if config["scene"] != RECORDED:
+            raise SessionError(f"recorded trajectories with scene {config['scene']!r}")
+    elif config["scene"] not in scenes.names():
         raise SessionError(f"unknown scene {config['scene']!r}")
     if not (config["scene"] == pool["scene"]):
         raise SessionError("scene and pool disagree")
