@@ -333,8 +333,8 @@ def load(path: Path | str) -> Trajectories:
 
 
 def _check(path: Path, arrays: dict[str, np.ndarray], qpos: list[np.ndarray] | None,
-           digest: str) -> Trajectories:
-    where = str(path)
+           digest: str, where: str | None = None) -> Trajectories:
+    where = where or str(path)
     for key in ("features", "feature_names"):
         if key not in arrays:
             raise TrajectoriesError(f"{where}: no '{key}' array (keys: {', '.join(sorted(arrays))})")
@@ -393,6 +393,33 @@ def _check(path: Path, arrays: dict[str, np.ndarray], qpos: list[np.ndarray] | N
                         feature_std=std, std_given=given, model_path=model_path,
                         qpos=None if model_path is None else tuple(qpos or ()), fps=fps,
                         trace_bodies=trace, sha256=digest)
+
+
+def from_arrays(features: Any, feature_names: Sequence[str] | None = None,
+                feature_std: Any = None, feature_units: Sequence[str] | None = None
+                ) -> Trajectories:
+    """Trajectories from arrays in memory (the Python API), checked as a file is.
+
+    Args:
+        features: (N, d) raw features.
+        feature_names: (d,) names; default "feature 1", ..., "feature d".
+        feature_std: (d,) divisors; default each feature's standard deviation.
+        feature_units: (d,) units; default none.
+
+    Returns:
+        Trajectories with no file (`sha256` is "" until they are written).
+    """
+    arr = np.asarray(features)
+    arrays: dict[str, np.ndarray] = {"features": arr}
+    d = arr.shape[1] if arr.ndim == 2 else 0
+    arrays["feature_names"] = np.asarray(
+        list(feature_names) if feature_names is not None
+        else [f"feature {k + 1}" for k in range(d)], dtype=str)
+    if feature_std is not None:
+        arrays["feature_std"] = np.asarray(feature_std)
+    if feature_units is not None:
+        arrays["feature_units"] = np.asarray(list(feature_units), dtype=str)
+    return _check(Path("features"), arrays, None, "", where="features")
 
 
 def _check_bodies(model: Any, names: Sequence[str], where: str) -> None:

@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from easyq_tui import options
 
     parser.add_argument("--scene", help="lds, driver (default), tosser or fetch")
+    parser.add_argument("--trajectories", metavar="FILE.npz",
+                        help="ask about recorded trajectories (an .npz, or a folder of them; "
+                             "docs/api.md) instead of a scene's pool")
     parser.add_argument("--session", metavar="PATH", help="resume this session file (or start it there)")
     parser.add_argument("--method", choices=METHODS, help="how questions are chosen (default information)")
     kind = parser.add_mutually_exclusive_group()
@@ -66,12 +69,39 @@ def chosen_config(args: argparse.Namespace) -> dict[str, object]:
         "cost_kind": args.cost_kind,
         "pool_size": args.pool,
         "seed": args.seed,
+        "trajectories": recorded_path(args),
     }
     return {name: value for name, value in given.items() if value is not None}
 
 
+def recorded_path(args: argparse.Namespace) -> str | None:
+    """--trajectories as an absolute path (a session resumed elsewhere still finds it)."""
+    from pathlib import Path
+
+    value = getattr(args, "trajectories", None)
+    return None if value is None else str(Path(value).absolute())
+
+
+def recorded_config(given: dict[str, object]) -> None:
+    """A new session over --trajectories: scene "recorded", a pool of all of them.
+
+    Raises:
+        EasyqError: --scene or --pool given too, or a file that does not load (one line).
+    """
+    from easyq_tui import trajectories
+    from easyq_tui.errors import EasyqError
+
+    for name in ("scene", "pool_size"):
+        if name in given:
+            raise EasyqError(f"--trajectories replaces {FLAGS[name]}: the questions are about "
+                             "the file's trajectories")
+    recorded = trajectories.load(str(given["trajectories"]))
+    given.update(scene=trajectories.RECORDED, pool_size=recorded.size)
+
+
 FLAGS = {"scene": "--scene", "methods": "--method", "query_type": "--weak/--strict",
-         "delta": "--delta", "cost": "--cost", "cost_kind": "--cost-kind", "pool_size": "--pool", "seed": "--seed"}
+         "delta": "--delta", "cost": "--cost", "cost_kind": "--cost-kind", "pool_size": "--pool", "seed": "--seed",
+         "trajectories": "--trajectories"}
 
 
 def check_conflicts(path: object, config: object, given: dict[str, object]) -> None:
@@ -84,6 +114,12 @@ def check_conflicts(path: object, config: object, given: dict[str, object]) -> N
 
     for name, value in given.items():
         stored = getattr(config, name)
+        if name == "trajectories" and stored is not None:
+            from pathlib import Path
+
+            from easyq_tui.trajectories import resolve
+
+            stored = str(resolve(stored, Path(str(path))).absolute())
         if name == "delta" and value != "learn" and stored != "learn":
             same = float(value) == float(stored)  # type: ignore[arg-type]
         else:
@@ -134,7 +170,8 @@ def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
     from easyq_tui.engine import LoopSession, SessionConfig
 
     def before_pool(config: SessionConfig) -> None:
-        estimate.check(config, force=getattr(args, "force", False))
+        if config.trajectories is None:  # the estimate times a scene's simulations
+            estimate.check(config, force=getattr(args, "force", False))
 
     given = chosen_config(args)
     if args.session is not None and (Path(args.session).exists() or Path(args.session).is_symlink()):
@@ -143,6 +180,8 @@ def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
             before_pool(config)
 
         return LoopSession.open(args.session, progress=progress, before_pool=resumed)
+    if "trajectories" in given:
+        recorded_config(given)
     if "scene" not in given:
         from easyq_tui.scenes import DEFAULT_SCENE
 
@@ -155,8 +194,8 @@ def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
     """The 3D viewer (unstarted), or None with --no-viewer or when it cannot be loaded."""
     import sys
 
-    if args.no_viewer:
-        return None
+    if args.no_viewer or getattr(scene, "view_unavailable", None):
+        return None  # recorded trajectories without a model: the TUI says why
     try:
         from easyq_tui.viewer import Viewer, host_warning
     except ImportError as exc:

@@ -403,9 +403,15 @@ class QuestionScreen(Screen[None]):
         method = self.question.method if self.question is not None else config.methods[0]
         parts = [
             f"[b]easyq[/b] {config.scene}",
-            f"3D view: [u]{url}[/u]" if url else "no 3D view",
+            f"3D view: [u]{url}[/u]" if url else _no_view(self.session.scene),
             f"{len(self.session.records)} saved",
             "About Equal offered" if weak else "strict: A or B",
             METHOD_WORDS.get(method, method),
         ]
         self.query_one("#status", Static).update("  ·  ".join(parts), layout=False)
+
+
+def _no_view(scene: object) -> str:
+    """"no 3D view", with the reason when the scene has none to show (recorded, no model)."""
+    why = getattr(scene, "view_unavailable", None)
+    return f"no 3D view ({escape(why)})" if why else "no 3D view"

@@ -1,0 +1,335 @@
+"""The Python API: easyq's question loop for notebooks and scripts, without the terminal app.
+
+    import easyq_tui as eq
+    learner = eq.Learner(features, method="information", query_type="weak", delta=1.0, seed=0)
+    q = learner.next_question()      # q.a, q.b (indices), q.info_gain, q.probs, q.stop
+    learner.answer(q, "A")           # or "B", "equal": the posterior is updated
+    learner.weights(), learner.samples
+    learner.save("s.json"); eq.Learner.load("s.json")
+
+`Learner` asks through `easyq_tui.learner` (`prior`, `choose`, `update`), the functions `easyq
+run` and `easyq simulate` call, and draws from the generator the app would (`seed`), so the
+same features, configuration and answers give the app's questions. Its configuration is an
+`engine.SessionConfig`, checked as the app checks it, and `save` writes the app's session file
+(docs/sessions.md): `easyq run --session s.json` resumes it, `easyq replay s.json` shows it.
+
+Where `load` finds the features: a session names its trajectories file (`SessionConfig.
+trajectories`, by the sha256 fingerprint it was made with). A learner made from an array
+writes the features beside the session the first time it is saved (`s.json` ->
+`s.features.npz`, in the format of `easyq_tui.trajectories`); one made from a file refers to
+that file. A session of a built-in scene loads its scene's pool.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from easyq_tui import engine, learner, trajectories
+from easyq_tui import session as store
+from easyq_tui.errors import EasyqError
+from easyq_tui.vocab import DEFAULT_COST, DEFAULT_SAMPLES, Answer
+
+__all__ = ["Learner", "Question", "load_trajectories"]
+
+
+def load_trajectories(path: str | Path) -> trajectories.Trajectories:
+    """Read and check a recorded-trajectories `.npz` (or a folder of them).
+
+    Raises:
+        TrajectoriesError: one line naming the file and the problem.
+    """
+    return trajectories.load(path)
+
+
+@dataclass(frozen=True)
+class Question:
+    """A question: which of trajectories `a` and `b` does the person prefer?
+
+    Attributes:
+        number: 1-based question number.
+        a: index of option A in the features.
+        b: index of option B.
+        info_gain: expected information of the answer, bits (paper Eq. 4).
+        probs: the learner's predicted chance of each answer ("A", "B", and "equal" if weak).
+        stop_value: r* = max_Q [IG(Q) - c(Q)] over the unasked pairs, bits (Theorem 3).
+        stop: r* < 0: by Theorem 3 no question is worth its cost c(Q) any more.
+        cost: c(Q) of this question, bits.
+        value: the method's own objective of the pair.
+        weak: whether "equal" (About Equal) is an allowed answer.
+    """
+
+    number: int
+    a: int
+    b: int
+    info_gain: float
+    probs: dict[str, float]
+    stop_value: float
+    stop: bool
+    cost: float
+    value: float
+    weak: bool
+
+    @property
+    def answers(self) -> tuple[str, ...]:
+        """The answers it takes: "A", "B" (and "equal" when weak)."""
+        return ("A", "B", "equal") if self.weak else ("A", "B")
+
+
+class Learner:
+    """One learner of a person's reward weights over a fixed set of trajectories.
+
+    Args:
+        features: (N, d) raw features, or the path of a recorded-trajectories file or folder
+            (docs/api.md), or `Trajectories` from `load_trajectories`.
+        feature_names: (d,) names, for an array (default "feature 1", ...).
+        feature_std: (d,) divisors for an array: the learner works on features / feature_std
+            (default: each feature's standard deviation over the N trajectories).
+        method: "information" (default), "volume" or "random".
+        query_type: "weak" (About Equal offered, default) or "strict".
+        delta: the About-Equal threshold (> 0 for weak questions), or "learn".
+        cost: epsilon of the stopping cost c(Q), bits.
+        cost_kind: "constant" or "interpretability" (paper Eq. 9).
+        n_samples: M, posterior samples.
+        seed: seeds the learner's generator as `easyq run --seed` seeds the app's.
+        rng: a generator to use instead of `seed`'s (e.g. `easyq_tui.simulate.stream(...)`).
+
+    Raises:
+        EasyqError: one line for bad features or a bad setting.
+    """
+
+    def __init__(self, features: Any, *, feature_names: Sequence[str] | None = None,
+                 feature_std: Any = None, method: str = "information", query_type: str = "weak",
+                 delta: float | str = 1.0, cost: float = DEFAULT_COST,
+                 cost_kind: str = "constant", n_samples: int = DEFAULT_SAMPLES, seed: int = 0,
+                 rng: np.random.Generator | None = None) -> None:
+        if isinstance(features, trajectories.Trajectories):
+            recorded = features
+        elif isinstance(features, (str, Path)):
+            recorded = trajectories.load(features)
+        else:
+            if feature_names is None and feature_std is None and isinstance(features, np.ndarray) \
+                    and features.dtype == object:
+                raise EasyqError("features must be an (N, d) array of numbers")
+            recorded = trajectories.from_arrays(features, feature_names, feature_std)
+        source = str(recorded.path.absolute()) if recorded.sha256 else _UNSAVED
+        config = engine.SessionConfig(
+            scene=trajectories.RECORDED, trajectories=source, methods=(str(method),),
+            query_type=str(query_type), delta=delta, cost=cost, cost_kind=str(cost_kind),
+            pool_size=recorded.size, seed=seed, n_samples=n_samples)
+        self._rng = engine._session_rng(seed) if rng is None else rng
+        start = self._rng.bit_generator.state
+        prior = engine._prior(recorded.d, self._rng, config, config.methods[0])
+        self._recorded: trajectories.Trajectories | None = recorded
+        self._pool = recorded.pool(seed)
+        self._names = recorded.feature_names
+        self._record = store.SessionRecord(
+            config=config.to_json(), pool=_pool_doc(self._pool), rng=start,
+            prior={config.methods[0]: engine._to_record(prior)})
+        self._start(config, prior, path=None)
+
+    def _start(self, config: engine.SessionConfig, samples: Any, path: Path | None) -> None:
+        self._config = config
+        self._learner = config.learner_config(config.methods[0])
+        self._samples = samples
+        self._question: Question | None = None
+        self._path = path
+        d = self._pool.features.shape[1]
+        mine = self._record.queries
+        self._history = learner.History.of(
+            [np.subtract(q.features_a, q.features_b) for q in mine],
+            [Answer.from_word(q.answer) for q in mine], [q.weak for q in mine], d)
+
+    # ---- what it knows ----------------------------------------------------------------
+
+    @property
+    def features(self) -> np.ndarray:
+        """(N, d) the normalised features the questions are about (a copy)."""
+        return self._pool.features.copy()
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return tuple(self._names)
+
+    @property
+    def config(self) -> engine.SessionConfig:
+        """The session configuration (as stored in the session file)."""
+        return self._config
+
+    @property
+    def samples(self) -> np.ndarray:
+        """(M, d) posterior samples of the weights w (a copy)."""
+        return np.array(self._samples.w, dtype=float)
+
+    @property
+    def n_answers(self) -> int:
+        return len(self._record.queries)
+
+    @property
+    def asked(self) -> list[tuple[int, int]]:
+        """The answered pairs (a, b), in order."""
+        return [(int(q.pair[0]), int(q.pair[1])) for q in self._record.queries]
+
+    @property
+    def path(self) -> Path | None:
+        """The session file it was saved to or loaded from, or None."""
+        return self._path
+
+    def weights(self) -> np.ndarray:
+        """(d,) the posterior mean of the unit weights w/|w|, as the app shows it: its
+        direction is what the answers teach, its length (0 to 1) how sure the learner is."""
+        return engine._belief(self._samples, self.n_answers).mean
+
+    def best(self) -> int:
+        """The index of the trajectory with the highest reward under the posterior mean."""
+        w = np.asarray(self._samples.w, dtype=float).mean(axis=0)
+        return int(np.argmax(self._pool.features @ w))
+
+    # ---- the loop ---------------------------------------------------------------------
+
+    def next_question(self) -> Question | None:
+        """The question to ask now (computed once, then the same until answered); None when
+        every pair has been asked."""
+        if self._question is None:
+            n = self._pool.size
+            if self.n_answers >= n * (n - 1) // 2:
+                return None
+            q = learner.choose(self._samples, self._pool.features, self._learner,
+                               {tuple(p) for p in self.asked}, self._rng)
+            stop_value = float("nan") if q.stop_value is None else float(q.stop_value)
+            self._question = Question(
+                number=self.n_answers + 1, a=q.i, b=q.j, info_gain=q.info_gain,
+                probs={a.word: float(p) for a, p in zip(q.answers, q.probs, strict=True)},
+                stop_value=stop_value, stop=not q.worth_asking, cost=q.cost, value=q.value,
+                weak=self._config.weak)
+        return self._question
+
+    def answer(self, question: Question, answer: str | Answer, seconds: float = 0.0) -> None:
+        """Record the person's answer to the current question and update the posterior.
+
+        Args:
+            question: the question `next_question` returned.
+            answer: "A", "B" or "equal" (an `Answer` too).
+            seconds: how long the person took (stored in the session file).
+
+        Raises:
+            EasyqError: not the current question, or an answer it does not take.
+        """
+        current = self.next_question()
+        if current is None or (question.number, question.a, question.b) != (
+                current.number, current.a, current.b):
+            raise EasyqError("answer the current question (learner.next_question())")
+        word = answer.word if isinstance(answer, Answer) else str(answer)
+        if word not in current.answers:
+            raise EasyqError(f"answer must be one of {', '.join(current.answers)}, not {answer!r}")
+        fa, fb = self._pool.features[current.a], self._pool.features[current.b]
+        history = self._history.with_answer(fa - fb, Answer.from_word(word), current.weak)
+        samples = learner.update(history, self._learner, self._rng)
+        name = self._config.methods[0]
+        self._record.queries.append(store.QueryRecord(
+            number=current.number, learner=name, method=name, pair=(current.a, current.b),
+            features_a=fa.tolist(), features_b=fb.tolist(), weak=current.weak,
+            info_gain=current.info_gain, value=current.value, probs=current.probs,
+            cost=current.cost, stop_value=current.stop_value, answer=word,
+            seconds=round(float(seconds), 3), timestamp=store.now(),
+            posterior=engine._to_record(samples), rng=self._rng.bit_generator.state))
+        self._history, self._samples, self._question = history, samples, None
+
+    # ---- the session file -------------------------------------------------------------
+
+    def save(self, path: str | Path) -> Path:
+        """Write the session file (the app's format; atomically). A learner made from an array
+        also writes its features beside it, as `<name>.features.npz`, the first time.
+
+        Saving again to the same path replaces it (with more answers); any other existing
+        file is refused.
+
+        Returns:
+            The path written.
+
+        Raises:
+            EasyqError: the file exists and is not this learner's, or is open in the app.
+        """
+        path = Path(path)
+        mine = self._path is not None and path.absolute() == self._path.absolute()
+        if (path.exists() or path.is_symlink()) and not mine:
+            raise EasyqError(f"{path}: already exists (save to a new file; only this learner's "
+                             "own session file is replaced)")
+        if not path.parent.is_dir():
+            raise EasyqError(f"{path}: the folder {path.parent} does not exist")
+        lock = store.SessionLock.acquire(path)
+        try:
+            if self._config.trajectories == _UNSAVED:
+                self._write_features(path)
+            if mine:
+                store.save(self._record, path)
+            else:
+                try:
+                    store.create(self._record, path)
+                except FileExistsError:
+                    raise EasyqError(f"{path}: already exists") from None
+        except OSError as exc:
+            raise EasyqError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        finally:
+            lock.release()
+        self._path = path
+        return path
+
+    def _write_features(self, path: Path) -> None:
+        recorded = self._recorded
+        assert recorded is not None
+        beside = path.with_name(path.stem + ".features.npz")
+        if beside.exists() or beside.is_symlink():
+            raise EasyqError(f"{beside}: already exists (the features of a new session go there)")
+        trajectories.write(beside, trajectories.Record(
+            features=recorded.raw_features, feature_names=recorded.feature_names,
+            feature_std=recorded.feature_std, feature_units=recorded.feature_units))
+        written = trajectories.load(beside)
+        if not np.array_equal(written.features, self._pool.features):
+            raise EasyqError(f"{beside}: the features read back differ from the learner's")
+        config = dataclasses.replace(self._config, trajectories=beside.name)
+        self._recorded, self._config = written, config
+        self._pool = written.pool(config.seed)
+        self._record.config = config.to_json()
+        self._record.pool = _pool_doc(self._pool)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Learner:
+        """The learner of a session file (made by `save`, `easyq run` or `easyq run
+        --trajectories`), exactly where it stopped: the next question is the one the app would
+        ask next.
+
+        Raises:
+            EasyqError: the file is not a usable session (one line), its trajectories changed
+                since it began, or it has more than one learner (a study).
+        """
+        opened = engine.LoopSession.open(path, read_only=True)
+        if len(opened.config.methods) != 1:
+            raise EasyqError(f"{path}: a session of {len(opened.config.methods)} learners "
+                             "(a study); open it with easyq_tui.engine.LoopSession")
+        self = cls.__new__(cls)
+        self._record = opened.record
+        self._pool = opened.pool
+        self._names = tuple(opened.scene.feature_names)
+        self._recorded = None
+        self._rng = opened.rng
+        self._start(opened.config, opened.samples[opened.config.methods[0]], Path(path))
+        return self
+
+    def __repr__(self) -> str:
+        n, d = self._pool.features.shape
+        return (f"Learner({n} trajectories, d = {d}, {self._config.methods[0]}, "
+                f"{self._config.query_type}, {self.n_answers} answers)")
+
+
+_UNSAVED = "(features not saved yet)"
+
+
+def _pool_doc(pool: Any) -> dict[str, Any]:
+    return {"scene": pool.scene, "size": pool.size, "seed": pool.seed,
+            "fingerprint": pool.fingerprint}
