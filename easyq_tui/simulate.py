@@ -117,9 +117,13 @@ def make_user(spec: RunSpec, d: int) -> users_mod.SimulatedUser:
 
 @functools.lru_cache(maxsize=16)  # pool-size: 3 sizes x 4 scenes, cycled user by user
 def cached_pool(scene: str, size: int, seed: int):
-    """The pool, loaded once per process (from the disk cache after the first build)."""
+    """The pool, loaded once per process (from the disk cache after the first build); a
+    recorded-trajectories path (`easyq simulate --trajectories`) reads that file."""
+    from easyq_tui import trajectories
     from easyq_tui.pool import load_pool
 
+    if trajectories.is_path(scene):
+        return trajectories.load(scene).pool(seed)
     return load_pool(scene, size, seed)
 
 

@@ -101,6 +101,7 @@ def study_config(
     *,
     pool_size: int = 1000,
     n_samples: int = 100,
+    trajectories: str | None = None,
 ) -> SessionConfig:
     """The engine configuration of one participant's study session.
 
@@ -113,6 +114,7 @@ def study_config(
         rng: the participant's generator (draws the schedule).
         pool_size: trajectories in the pool.
         n_samples: posterior samples M per method.
+        trajectories: recorded trajectories asked about instead (scene "recorded").
 
     Returns:
         A `SessionConfig` with strict questions, both methods and the saved schedule.
@@ -128,6 +130,7 @@ def study_config(
         mode="study",
         pool_size=pool_size,
         n_samples=n_samples,
+        trajectories=trajectories,
     )
 
 
@@ -176,7 +179,7 @@ def assign_sides(rng: np.random.Generator) -> dict[str, str]:
 
 def final_is_tractable(scene: Scene) -> bool:
     """Whether the final optimised pair is asked in this scene (Driver, Tosser, LDS: yes)."""
-    return scene.z <= MAX_FINAL_CONTROLS
+    return getattr(scene, "controllable", True) and scene.z <= MAX_FINAL_CONTROLS
 
 
 @dataclass(frozen=True)

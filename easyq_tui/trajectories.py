@@ -442,6 +442,11 @@ def _compile(model_path: Path, where: Path) -> Any:
                                 f"({_short(exc)})") from None
 
 
+def is_path(scene: str) -> bool:
+    """Whether a scene argument names recorded trajectories: an `.npz` file or a folder."""
+    return scene.endswith(".npz") or Path(scene).is_dir()
+
+
 def resolve(path: str | Path, session_path: Path | None = None) -> Path:
     """A session's trajectories path: a relative one is relative to the session file's folder."""
     p = Path(path)

@@ -17,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
                              "continuous, pool-size (does a bigger pool learn faster?)")
     parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
+    parser.add_argument("--trajectories", metavar="FILE.npz", default=None,
+                        help="simulated users answer about recorded trajectories (an .npz or a "
+                             "folder of them; docs/api.md) instead of --scene's pools")
     parser.add_argument("--methods", default="information,volume,random",
                         help="comma list of information, volume, random")
     parser.add_argument("--query-type", default="strict,weak", help="comma list of strict, weak")
@@ -82,6 +85,26 @@ def _pools(text: str, experiment: str) -> int | list[int]:
     return sizes if experiment == "pool-size" else sizes[0]
 
 
+def _recorded(args: argparse.Namespace) -> str:
+    """--trajectories: checked, as the absolute path every run loads (and its pool size)."""
+    from pathlib import Path
+
+    from easyq_tui import trajectories
+    from easyq_tui.errors import EasyqError
+
+    if args.scene != "all":
+        raise EasyqError("--trajectories replaces --scene: the questions are about the file's "
+                         "trajectories")
+    if args.experiment in ("continuous", "pool-size"):
+        raise EasyqError(f"--experiment {args.experiment} needs a scene to simulate; recorded "
+                         "trajectories run alignment, stopping, about-equal or unknown-delta")
+    path = str(Path(args.trajectories).absolute())
+    if Path(args.trajectories).is_dir():
+        path = path.rstrip("/") + "/"  # a folder: so it reads as recorded trajectories anywhere
+    args.pool = trajectories.load(path).size
+    return path
+
+
 def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]]:
     from easyq_tui import scenes as scenes_mod
     from easyq_tui.errors import EasyqError
@@ -90,7 +113,10 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
     args.pool = _pools(args.pool, args.experiment)
 
     all_scenes = tuple(scenes_mod.names())
-    scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
+    if getattr(args, "trajectories", None) is not None:
+        scenes = [_recorded(args)]
+    else:
+        scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
     methods = _names(args.methods, ("information", "volume", "random"), "method")
     qtypes = _names(args.query_type, ("strict", "weak"), "query type")
     for name, value, low in (("--users", args.users, 1), ("--queries", args.queries, 1),
@@ -200,9 +226,12 @@ def _main(args: argparse.Namespace) -> int:
 
 def _build_pools(bar, scenes: set[str], size: int, seed: int, workers: int) -> None:
     """Build (or load from the cache) each pool once here, before the workers need it."""
+    from easyq_tui import trajectories
     from easyq_tui.pool import load_pool
 
     for scene in sorted(scenes):
+        if trajectories.is_path(scene):
+            continue  # read (and checked) already
         task = bar.add_task(f"pool {scene} ({size})", total=size)
         load_pool(scene, size, seed, workers=workers,
                   progress=lambda k, n, t=task: bar.update(t, completed=k, total=n))
@@ -296,7 +325,8 @@ def _load_resume(path: str, args: argparse.Namespace, specs) -> tuple[dict, dict
 
 def _command(args: argparse.Namespace) -> str:
     """The command line that reproduces this run."""
-    parts = ["easyq simulate", f"--experiment {args.experiment}", f"--scene {args.scene}",
+    parts = ["easyq simulate", f"--experiment {args.experiment}", (f"--trajectories {args.trajectories}" if getattr(args, "trajectories", None)
+                                               else f"--scene {args.scene}"),
              f"--methods {args.methods}", f"--query-type {args.query_type}",
              f"--users {args.users}", f"--queries {args.queries}", f"--seed {args.seed}",
              f"--pool {_pool_text(args.pool)}", f"--samples {args.samples}"]

@@ -12,6 +12,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from easyq_tui import options
 
     parser.add_argument("--scene", default=None, help="lds, driver, tosser or fetch (default: driver)")
+    parser.add_argument("--trajectories", metavar="FILE.npz", default=None,
+                        help="ask about recorded trajectories (docs/api.md) instead of a scene; "
+                             "the final optimised pair is then skipped")
     parser.add_argument("--participant", metavar="ID", default=None,
                         help="the participant's id (needed for a new study; kept in the session)")
     parser.add_argument("--questions", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
@@ -53,7 +56,8 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     from easyq_tui.errors import EasyqError
 
     def before_pool(config) -> None:  # noqa: ANN001
-        estimate.check(config, force=getattr(args, "force", False))
+        if config.trajectories is None:  # the estimate times a scene's simulations
+            estimate.check(config, force=getattr(args, "force", False))
 
     path = Path(args.session) if args.session else None
     if path is not None and path.exists():
@@ -70,12 +74,24 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     if args.participant is None:
         raise EasyqError("a new study needs --participant ID")
     participant = study.check_participant(args.participant)
-    scene = args.scene or scenes.DEFAULT_SCENE
-    if scene not in scenes.names():
-        raise EasyqError(f"unknown scene {scene!r} (choose from {', '.join(scenes.names())})")
+    recorded, pool_size = None, args.pool
+    if getattr(args, "trajectories", None) is not None:
+        from easyq_tui import trajectories
+
+        if args.scene is not None:
+            raise EasyqError("--trajectories replaces --scene: the questions are about the "
+                             "file's trajectories")
+        recorded = str(Path(args.trajectories).absolute())
+        pool_size = trajectories.load(recorded).size
+        scene = trajectories.RECORDED
+    else:
+        scene = args.scene or scenes.DEFAULT_SCENE
+        if scene not in scenes.names():
+            raise EasyqError(f"unknown scene {scene!r} (choose from {', '.join(scenes.names())})")
     seed = study.participant_seed(participant, scene)
     config = study.study_config(scene, args.questions, np.random.default_rng(seed),
-                                pool_size=args.pool, n_samples=args.samples)
+                                pool_size=pool_size, n_samples=args.samples,
+                                trajectories=recorded)
     if path is None:
         import time
 
@@ -102,7 +118,9 @@ def main(args: argparse.Namespace) -> int:
 
     session = open_or_create(args, progress)
     viewer = None
-    if not args.no_viewer:
+    if getattr(session.scene, "view_unavailable", None):
+        sys.stderr.write(f"easyq study: no 3D view ({session.scene.view_unavailable})\n")
+    elif not args.no_viewer:
         from easyq_tui.viewer import Viewer
 
         viewer = Viewer(session.scene, port=args.port)

@@ -18,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
     )
+    parser.add_argument("--trajectories", metavar="FILE.npz",
+                        help="browse recorded trajectories (with a model) instead of a pool")
     parser.add_argument(
         "--pool", type=options.pool, default=1000, metavar="N",
         help=f"pool size, {options.POOL_MIN}-{options.POOL_MAX} (default 1000)"
@@ -60,9 +62,17 @@ def main(args: argparse.Namespace) -> int:
     from easyq_tui.pool import load_pool
     from easyq_tui.viewer import Viewer, host_warning
 
-    scene = scenes.load(args.scene)
-    with progress_bar(f"pool {scene.name} N={args.pool}") as progress:
-        pool = load_pool(scene, args.pool, args.seed, progress=progress)
+    if getattr(args, "trajectories", None) is not None:
+        from easyq_tui import trajectories
+
+        recorded = trajectories.load(args.trajectories)
+        if recorded.scene.view_unavailable:
+            raise EasyqError(f"--trajectories: {recorded.scene.view_unavailable}: nothing to view")
+        scene, pool = recorded.scene, recorded.pool()
+    else:
+        scene = scenes.load(args.scene)
+        with progress_bar(f"pool {scene.name} N={args.pool}") as progress:
+            pool = load_pool(scene, args.pool, args.seed, progress=progress)
     warning = host_warning(args.host)
     if warning:
         sys.stderr.write(warning + "\n")

@@ -519,7 +519,8 @@ class FinalScreen(_StudyScreen):
             scene = self.session.scene
             if not study.final_is_tractable(scene):
                 study.skip_final(self.session, f"trajectory optimisation over {scene.z} controls "
-                                               "is not tractable")
+                                               "is not tractable" if getattr(scene, "controllable", True)
+                                 else "recorded trajectories have no controls to optimise")
                 self.post_message(StudyFinalReady(None, None, None))
                 return
             final = wait_cancellable(lambda: study.prepare_final(
