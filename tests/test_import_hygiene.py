@@ -12,6 +12,7 @@ CORE = [
     "easyq_tui.choice_model", "easyq_tui.posterior", "easyq_tui.acquisition",
     "easyq_tui.stopping", "easyq_tui.metrics", "easyq_tui.scenes", "easyq_tui.pool",
     "easyq_tui.session", "easyq_tui.engine", "easyq_tui.users", "easyq_tui.simulate",
+    "easyq_tui.trajectories", "easyq_tui.api",
 ]
 
 
