@@ -123,7 +123,7 @@ class Learner:
             query_type=str(query_type), delta=delta, cost=cost, cost_kind=str(cost_kind),
             pool_size=recorded.size, seed=seed, n_samples=n_samples)
         self._rng = engine._session_rng(seed) if rng is None else rng
-        start = self._rng.bit_generator.state
+        start = dict(self._rng.bit_generator.state)
         prior = engine._prior(recorded.d, self._rng, config, config.methods[0])
         self._recorded: trajectories.Trajectories | None = recorded
         self._pool = recorded.pool(seed)
@@ -200,7 +200,7 @@ class Learner:
             if self.n_answers >= n * (n - 1) // 2:
                 return None
             q = learner.choose(self._samples, self._pool.features, self._learner,
-                               {tuple(p) for p in self.asked}, self._rng)
+                               set(self.asked), self._rng)
             stop_value = float("nan") if q.stop_value is None else float(q.stop_value)
             self._question = Question(
                 number=self.n_answers + 1, a=q.i, b=q.j, info_gain=q.info_gain,
@@ -237,7 +237,7 @@ class Learner:
             info_gain=current.info_gain, value=current.value, probs=current.probs,
             cost=current.cost, stop_value=current.stop_value, answer=word,
             seconds=round(float(seconds), 3), timestamp=store.now(),
-            posterior=engine._to_record(samples), rng=self._rng.bit_generator.state))
+            posterior=engine._to_record(samples), rng=dict(self._rng.bit_generator.state)))
         self._history, self._samples, self._question = history, samples, None
 
     # ---- the session file -------------------------------------------------------------

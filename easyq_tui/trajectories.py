@@ -124,7 +124,8 @@ class RecordedScene:
     def __init__(self, trajectories: Trajectories) -> None:
         self.trajectories = trajectories
         self.feature_names = trajectories.feature_names
-        self.feature_quantities = trajectories.feature_names
+        self.feature_quantities: tuple[str, ...] = ()
+        """None known: a file names its features but not how they were computed."""
         self.feature_units = trajectories.feature_units
         self.feature_std = trajectories.feature_std
         self.trace_bodies = trajectories.trace_bodies
@@ -145,8 +146,9 @@ class RecordedScene:
         return 0
 
     def feature_phrase(self, k: int) -> str:
+        """Feature k's unit ("in m/s"), "" for none: a file says no more of how it was computed."""
         unit = self.feature_units[k]
-        return f"{self.feature_quantities[k]}, {unit}" if unit else self.feature_quantities[k]
+        return f"in {unit}" if unit else ""
 
     def raw_from_normalised(self, features: np.ndarray) -> np.ndarray:
         """(..., d) normalised features -> raw ones."""
@@ -171,7 +173,7 @@ class RecordedScene:
             u: (1,) the trajectory's index (its pool control row).
             fps: ignored: the frames are the file's, at its own rate.
         """
-        import mujoco
+        import mujoco  # type: ignore[import-untyped]
 
         qpos = self.trajectories.qpos
         if qpos is None:
@@ -363,7 +365,8 @@ def _check(path: Path, arrays: dict[str, np.ndarray], qpos: list[np.ndarray] | N
             k = int(flat[0])
             raise TrajectoriesError(f"{where}: feature {names[k]!r} has the same value in every "
                                     "trajectory (spread 0): drop it, or give 'feature_std'")
-    model_path, fps, trace = None, 30.0, ()
+    model_path, fps = None, 30.0
+    trace: tuple[str, ...] = ()
     if "model" in arrays:
         model_path = ((path if path.is_dir() else path.parent) / _scalar_string(
             arrays["model"], where, "model")).resolve()
