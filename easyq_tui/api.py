@@ -192,13 +192,22 @@ class Learner:
 
     # ---- the loop ---------------------------------------------------------------------
 
-    def next_question(self) -> Question | None:
-        """The question to ask now (computed once, then the same until answered); None when
-        every pair has been asked."""
+    @property
+    def remaining(self) -> int:
+        """Pairs not asked yet, N (N - 1) / 2 at first."""
+        n = self._pool.size
+        return n * (n - 1) // 2 - self.n_answers
+
+    def next_question(self) -> Question:
+        """The question to ask now (computed once, then the same until it is answered).
+
+        Raises:
+            EasyqError: every pair has been asked (`remaining` is 0).
+        """
         if self._question is None:
-            n = self._pool.size
-            if self.n_answers >= n * (n - 1) // 2:
-                return None
+            if self.remaining <= 0:
+                raise EasyqError(f"all {self.n_answers} pairs of the {self._pool.size} "
+                                 "trajectories have been asked")
             q = learner.choose(self._samples, self._pool.features, self._learner,
                                set(self.asked), self._rng)
             stop_value = float("nan") if q.stop_value is None else float(q.stop_value)
@@ -220,7 +229,7 @@ class Learner:
         Raises:
             EasyqError: not the current question, or an answer it does not take.
         """
-        current = self.next_question()
+        current = self.next_question() if self.remaining > 0 else None
         if current is None or (question.number, question.a, question.b) != (
                 current.number, current.a, current.b):
             raise EasyqError("answer the current question (learner.next_question())")

@@ -149,7 +149,9 @@ def test_every_pair_asked_then_no_question() -> None:
                          n_samples=10)
     for _ in range(3):
         learner.answer(learner.next_question(), "A")
-    assert learner.next_question() is None
+    assert learner.remaining == 0
+    with pytest.raises(EasyqError, match="all 3 pairs of the 3 trajectories have been asked"):
+        learner.next_question()
     assert sorted(tuple(sorted(p)) for p in learner.asked) == [(0, 1), (0, 2), (1, 2)]
 
 
