@@ -123,7 +123,11 @@ CASES = {
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_a_bad_file_is_one_line_and_exit_2(case: str, lds_file: Path, tmp_path: Path,
-                                           capsys) -> None:
+                                           capsys, monkeypatch) -> None:
+    def app_started(*_args, **_kwargs):
+        raise AssertionError("the file was accepted: the app started")
+
+    monkeypatch.setattr("easyq_tui.tui.app.make_app", app_started)  # fail fast, never hang
     bad = tmp_path / "bad.npz"
     np.savez(bad, **_broken(arrays_of(lds_file), case, tmp_path))
     session = tmp_path / "s.json"
