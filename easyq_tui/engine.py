@@ -325,7 +325,12 @@ class LoopSession:
             # Everything the file says is checked; only now is the pool loaded (or built).
             if before_pool is not None:
                 before_pool(config)
-            scene, pool = _source(config, path, progress)
+            try:
+                scene, pool = _source(config, path, progress)
+            except EasyqError as exc:
+                if config.trajectories is None:
+                    raise
+                raise SessionError(f"{path}: its trajectories: {exc}") from None
             if config.trajectories is not None and (
                     pool.fingerprint != record.pool.get("fingerprint")
                     or store.dimension(record) != pool.features.shape[1]):

@@ -189,6 +189,9 @@ def test_a_changed_file_is_refused_on_resume(lds_file: Path, tmp_path: Path, cap
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "changed since" in err
     assert path.read_bytes() == saved
+    mine.unlink()
+    with pytest.raises(SessionError, match=r"s\.json: its trajectories: .*mine\.npz: no such file"):
+        LoopSession.open(path)
 
 
 def test_the_status_line_says_why_there_is_no_3d_view(lds_file: Path, tmp_path: Path) -> None:
