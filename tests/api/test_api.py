@@ -15,14 +15,15 @@ from easyq_tui import metrics, simulate, users
 from easyq_tui.engine import LoopSession, SessionConfig
 from easyq_tui.errors import EasyqError, SessionError
 from easyq_tui.trajectories import RECORDED, TrajectoriesError
+from easyq_tui.vocab import Experiment, Method, QueryType
 from tests.api.conftest import LDS
 
 
 @pytest.mark.parametrize(("method", "query_type"), [("information", "weak"), ("volume", "strict")])
 def test_the_api_asks_what_simulate_run_one_asks(method: str, query_type: str) -> None:
-    spec = simulate.RunSpec(experiment="alignment", scene="lds", method=method,
-                            query_type=query_type, user=1, seed=5, queries=6, pool_size=30,
-                            pool_seed=5, n_samples=30)
+    spec = simulate.RunSpec(experiment=Experiment.ALIGNMENT, scene="lds", method=Method(method),
+                            query_type=QueryType(query_type), user=1, seed=5, queries=6,
+                            pool_size=30, pool_seed=5, n_samples=30)
     run = simulate.run_one(spec)
     pool = simulate.cached_pool("lds", 30, 5)
     d = pool.features.shape[1]
@@ -42,8 +43,8 @@ def test_the_api_asks_what_simulate_run_one_asks(method: str, query_type: str) -
         code = users.answer(user, learner.features[q.a] - learner.features[q.b], q.weak, answers)
         learner.answer(q, q.answers[code])
         alignment.append(round(metrics.alignment(user.w, learner.samples), 6))
-    assert pairs == run["pair"]
-    assert alignment == run["alignment"]
+    assert pairs == [list(p) for p in run.pair]
+    assert alignment == run.alignment
 
 
 def _rule(w: np.ndarray, fa: np.ndarray, fb: np.ndarray) -> str:
