@@ -21,6 +21,9 @@ result gives the same two objects a built-in scene gives the engine: `.pool(seed
 the file, or of the folder's files) and `.scene` (feature names, divisors, units, the model and
 `rollout` for the viewer). `export(scene, size, seed, out)` writes a built-in pool in this
 format.
+
+One module over 400 lines on purpose: the format's reader, its checks, the scene-like view of
+it and its writer are one contract (docs/api.md) and change together.
 """
 
 from __future__ import annotations
@@ -446,8 +449,9 @@ def _compile(model_path: Path, where: Path) -> Any:
 
 
 def is_path(scene: str) -> bool:
-    """Whether a scene argument names recorded trajectories: an `.npz` file or a folder."""
-    return scene.endswith(".npz") or Path(scene).is_dir()
+    """Whether a run's scene names recorded trajectories: an `.npz` file, or a folder written
+    with its final "/" (so a folder that happens to share a scene's name is never taken)."""
+    return scene.endswith((".npz", "/"))
 
 
 def resolve(path: str | Path, session_path: Path | None = None) -> Path:
