@@ -275,3 +275,18 @@ def test_a_study_over_recorded_trajectories_skips_the_final_pair(lds_file: Path,
         assert session.next_question() is not None
     finally:
         session.close()
+
+
+def test_resuming_with_another_file_is_refused(lds_file: Path, tmp_path: Path, capsys,
+                                               monkeypatch) -> None:
+    monkeypatch.setattr("easyq_tui.tui.app.make_app", lambda *a, **k: 1 / 0)  # must not start
+    path = tmp_path / "s.json"
+    session = LoopSession.create(recorded_config(lds_file), path)
+    session.answer("B")
+    session.close()
+    other = tmp_path / "other.npz"
+    other.write_bytes(lds_file.read_bytes())
+    assert cli.main(["run", "--session", str(path), "--trajectories", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert f"--trajectories {other} conflicts with the session's trajectories {lds_file}" in err
