@@ -113,9 +113,6 @@ class Learner:
         elif isinstance(features, (str, Path)):
             recorded = trajectories.load(features)
         else:
-            if feature_names is None and feature_std is None and isinstance(features, np.ndarray) \
-                    and features.dtype == object:
-                raise EasyqError("features must be an (N, d) array of numbers")
             recorded = trajectories.from_arrays(features, feature_names, feature_std)
         source = str(recorded.path.absolute()) if recorded.sha256 else _UNSAVED
         config = engine.SessionConfig(
