@@ -74,8 +74,10 @@ class FinalScreen(StudyScreen):
         def job() -> None:
             scene = self.session.scene
             if not study.final_is_tractable(scene):
-                study.skip_final(self.session, f"trajectory optimisation over {scene.z} controls "
-                                               "is not tractable")
+                reason = (f"trajectory optimisation over {scene.z} controls is not tractable"
+                          if getattr(scene, "controllable", True)
+                          else "recorded trajectories have no controls to optimise")
+                study.skip_final(self.session, reason)
                 finish(self.session)
                 self.post_message(SessionFinished(STOP_REASON))
                 return
