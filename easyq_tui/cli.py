@@ -16,7 +16,9 @@ from collections.abc import Sequence
 from easyq_tui import __version__
 from easyq_tui.errors import EasyqError
 
-COMMANDS = ("run", "replay", "view", "pool", "bench", "simulate", "study", "analyze", "normalise")
+COMMANDS = (
+    "run", "replay", "view", "pool", "bench", "simulate", "study", "analyze", "normalise", "scenes"
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,6 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    _one_line_warnings(args.command)
     try:
         return int(args._module.main(args) or 0)
     except EasyqError as exc:
@@ -60,6 +63,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+
+
+def _one_line_warnings(command: str) -> None:
+    """Print an `EasyqWarning` as `easyq CMD: warning: ...`, one line, once per message."""
+    import warnings
+
+    from easyq_tui.errors import EasyqWarning
+
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001, ANN202
+        if issubclass(category, EasyqWarning):
+            sys.stderr.write(f"easyq {command}: warning: {message}\n")
+            return
+        shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
 
 
 if __name__ == "__main__":

@@ -17,3 +17,8 @@ class SessionError(EasyqError):
 
 class PoolError(EasyqError):
     """A pool that cannot be built or does not match what a session expects."""
+
+
+class EasyqWarning(UserWarning):
+    """Something a person should know that does not stop the command (a rank-deficient psi).
+    The CLI prints it as one line on stderr: `easyq CMD: warning: ...`."""

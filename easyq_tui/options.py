@@ -5,7 +5,8 @@ is a constant that the session-file schema (`easyq_tui.session`) and `engine.Ses
 use too, so a value `easyq run` refuses on the command line is refused in a file as well. A bad
 value is one argparse line naming the option, the value and the allowed range (exit code 2).
 
-This module imports only the standard library, so `easyq --help` stays fast.
+This module imports only the standard library at import time, so `easyq --help` stays fast
+(`scene` imports the scene resolver when it is called).
 """
 
 from __future__ import annotations
@@ -131,3 +132,24 @@ def count(high: int, name: str = "a number") -> Callable[[str], int]:
 
     check.__name__ = name.replace(" ", "_")
     return check
+
+
+SCENE_HELP = ("lds, driver, tosser, fetch, a file my_scene.py, package.module:Class, or an "
+              "installed easyq.scenes entry point (`easyq scenes` lists them)")
+
+
+def scene(text: str) -> str:
+    """`--scene`: a scene locator (easyq_tui.scenes), returned as sessions store it.
+
+    A built-in name is returned as is (nothing is imported, so `--help` stays fast); a plug-in
+    is loaded and checked here, so a broken one is one argparse line before anything starts.
+    """
+    from easyq_tui import scenes
+    from easyq_tui.errors import SceneError
+
+    if text in scenes.SCENES:
+        return text
+    try:
+        return scenes.canonical(text)
+    except SceneError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from easyq_tui.atomic import write_atomic
-from easyq_tui.errors import PoolError
+from easyq_tui.errors import EasyqWarning, PoolError, SceneError
 from easyq_tui.scenes import Scene, load
 
 FORMAT = 1
@@ -38,7 +39,7 @@ class Pool:
     """A pool of trajectories; its pairs are the candidate queries.
 
     Attributes:
-        scene: Scene name.
+        scene: The scene's locator (its name for a built-in; `easyq_tui.scenes`).
         size: Number of trajectories N.
         seed: Seed of the control sample.
         controls: (N, z) control vectors.
@@ -95,7 +96,7 @@ def raw_features(
     """
     n = controls.shape[0]
     if scene.cheap:
-        out = scene.raw_features(controls)
+        out = checked_features(scene, controls, 0)
         if progress:
             progress(n, n)
         return out
@@ -105,7 +106,8 @@ def raw_features(
     done = 0
     ex = ThreadPoolExecutor(max_workers=workers)
     try:
-        futures = {ex.submit(scene.raw_features, controls[s : s + CHUNK]): s for s in starts}
+        futures = {ex.submit(checked_features, scene, controls[s : s + CHUNK], s): s
+                   for s in starts}
         if progress:
             progress(0, n)
         for fut in as_completed(futures):
@@ -117,6 +119,34 @@ def raw_features(
     finally:
         # On Ctrl-C (or a failing chunk) drop the queued chunks instead of finishing them.
         ex.shutdown(wait=True, cancel_futures=True)
+    return out
+
+
+def checked_features(scene: Scene, controls: np.ndarray, first: int = 0) -> np.ndarray:
+    """`scene.raw_features(controls)`, refused unless it is a finite (n, d) array.
+
+    Args:
+        scene: The scene.
+        controls: (n, z) control vectors, rows `first`, `first + 1`, ... of the whole batch.
+        first: Index of the first row in the batch (for the message).
+
+    Raises:
+        SceneError: a wrong shape, or NaN or inf (one line, naming the trajectory and feature).
+    """
+    n = controls.shape[0]
+    where = f"scene {scene.locator}: raw_features"
+    try:
+        out = np.asarray(scene.raw_features(controls), dtype=np.float64)
+    except (TypeError, ValueError) as exc:  # not numbers at all
+        raise SceneError(f"{where} did not return numbers ({exc})") from None
+    if out.shape != (n, scene.d):
+        raise SceneError(f"{where} returned shape {out.shape} for {n} control vectors; expected "
+                         f"({n}, {scene.d}), one column per feature name")
+    bad = ~np.isfinite(out)
+    if bad.any():
+        row, col = (int(k) for k in np.argwhere(bad)[0])
+        raise SceneError(f"{where} returned {out[row, col]} for trajectory #{first + row}, "
+                         f"feature {scene.feature_names[col]!r}; features must be finite")
     return out
 
 
@@ -138,7 +168,7 @@ def build_pool(
     controls = scene.sample_controls(size, np.random.default_rng(seed))
     feats = raw_features(scene, controls, workers=workers, progress=progress) / scene.feature_std
     fp = fingerprint(scene.definition_hash, size, seed, feats)
-    return Pool(scene.name, size, seed, controls, feats, fp)
+    return Pool(scene.locator, size, seed, controls, feats, fp)
 
 
 def _checksum(controls: np.ndarray, features: np.ndarray) -> str:
@@ -147,14 +177,14 @@ def _checksum(controls: np.ndarray, features: np.ndarray) -> str:
     return h.hexdigest()
 
 
-def _write(path: Path, pool: Pool, definition_hash: str) -> None:
+def _write(path: Path, pool: Pool, scene: Scene) -> None:
     """Write the cache file atomically, so two processes never see half a pool."""
     meta = {
         "format": FORMAT,
-        "scene": pool.scene,
+        "scene": scene.name,
         "size": pool.size,
         "seed": pool.seed,
-        "definition_hash": definition_hash,
+        "definition_hash": scene.definition_hash,
         "fingerprint": pool.fingerprint,
         "checksum": _checksum(pool.controls, pool.features),
     }
@@ -187,7 +217,7 @@ def _read(path: Path, scene: Scene, size: int, seed: int) -> Pool | None:
     fp = fingerprint(scene.definition_hash, size, seed, feats)
     if meta.get("fingerprint") != fp:
         return None
-    return Pool(scene.name, size, seed, controls, feats, fp, str(path), True)
+    return Pool(scene.locator, size, seed, controls, feats, fp, str(path), True)
 
 
 def load_pool(
@@ -226,14 +256,33 @@ def load_pool(
     if cached is not None:
         if progress:
             progress(size, size)
+        warn_rank(scene, cached)
         return cached
     pool = build_pool(scene, size, seed, workers=workers, progress=progress)
+    warn_rank(scene, pool)
     try:
-        _write(path, pool, scene.definition_hash)
+        _write(path, pool, scene)
     except OSError:
         return pool  # an unwritable cache costs a rebuild next time, nothing more
     _remove_stale(path)
     return Pool(pool.scene, size, seed, pool.controls, pool.features, pool.fingerprint, str(path))
+
+
+def rank_warning(scene: Scene, pool: Pool) -> str | None:
+    """A one-line warning when psi = Phi(A) - Phi(B) over the pool does not span R^d."""
+    rank = psi_rank(pool.features, np.random.default_rng(pool.seed))
+    if rank >= scene.d:
+        return None
+    return (f"scene {scene.locator}: psi has rank {rank} of d = {scene.d} over random pairs of "
+            f"the pool; the weights along {scene.d - rank} direction(s) of the features cannot "
+            "be learned (a feature is constant or a combination of others)")
+
+
+def warn_rank(scene: Scene, pool: Pool) -> None:
+    """`rank_warning` as an `EasyqWarning` (the CLI prints it as one line on stderr)."""
+    message = rank_warning(scene, pool)
+    if message is not None:
+        warnings.warn(message, EasyqWarning, stacklevel=3)
 
 
 def _remove_stale(path: Path) -> None:

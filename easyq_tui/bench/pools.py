@@ -58,7 +58,7 @@ def _reload_seconds(pool: Any, repeats: int = 5) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["EASYQ_CACHE_DIR"] = tmp
         try:
-            _write(cache_path(scene, pool.size, pool.seed), pool, scene.definition_hash)
+            _write(cache_path(scene, pool.size, pool.seed), pool, scene)
             times = []
             for _ in range(repeats):
                 t = time.perf_counter()

@@ -1,7 +1,9 @@
-"""`easyq normalise`: recompute a scene's normalisation divisors and write scenes/<name>.norm.json.
+"""`easyq normalise`: compute a scene's normalisation divisors and write `<name>.norm.json`.
 
 The divisors are the std of each raw feature under uniformly random controls (no centring,
-spec "Common rules"), from a fixed-seed sample, so the file is reproducible.
+spec "Common rules"), from a fixed-seed sample, so the file is reproducible. They are stored
+beside the scene: `scenes/<name>.norm.json` for a built-in one, next to the scene's Python
+file for a plug-in (`Scene.norm_path()`), and enter the scene's definition hash.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--scene, --n, --workers."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", required=True, help="lds, driver, tosser or fetch")
+    parser.add_argument("--scene", required=True, type=options.scene, help=options.SCENE_HELP)
     parser.add_argument("--n", type=options.positive(10_000_000, "a number of rollouts"),
                         default=10000, help="random rollouts (default 10000)")
     parser.add_argument("--workers", type=options.positive(1024, "a number of threads"), default=1,
@@ -46,7 +48,7 @@ def progress_bar(label: str) -> Iterator[Callable[[int, int], None]]:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Simulate `--n` random rollouts and write the divisors next to the MJCF."""
+    """Simulate `--n` random rollouts and write the divisors beside the scene."""
     import json
     import sys
     import time
@@ -55,7 +57,7 @@ def main(args: argparse.Namespace) -> int:
 
     from easyq_tui import scenes
     from easyq_tui.errors import EasyqError
-    from easyq_tui.pool import raw_features
+    from easyq_tui.pool import psi_rank, raw_features
 
     if args.n < 10000:
         sys.stderr.write(
@@ -70,7 +72,14 @@ def main(args: argparse.Namespace) -> int:
         raw = raw_features(scene, controls, workers=args.workers, progress=progress)
     std = raw.std(axis=0)
     if not np.all(std > 0):
-        raise EasyqError(f"scene '{scene.name}': a feature does not vary under random controls")
+        flat = [n for n, s in zip(scene.feature_names, std, strict=True) if not s > 0]
+        raise EasyqError(f"scene {scene.locator}: feature(s) {', '.join(map(repr, flat))} do not "
+                         "vary under random controls (their std is 0), so they cannot be learned")
+    rank = psi_rank(raw / std, np.random.default_rng(NORM_SEED))
+    if rank < scene.d:
+        sys.stderr.write(f"easyq normalise: warning: scene {scene.locator}: psi has rank {rank} "
+                         f"of d = {scene.d} over random pairs; the weights along {scene.d - rank} "
+                         "direction(s) of the features cannot be learned\n")
     record = {
         "scene": scene.name,
         "version": scene.version,
@@ -81,6 +90,9 @@ def main(args: argparse.Namespace) -> int:
         "seconds": round(time.perf_counter() - start, 2),
     }
     path = scene.norm_path()
-    path.write_text(json.dumps(record, indent=2) + "\n")
+    try:
+        path.write_text(json.dumps(record, indent=2) + "\n")
+    except OSError as exc:
+        raise EasyqError(f"cannot write {path} ({exc.strerror or exc})") from None
     sys.stdout.write(f"{path}: feature_std = {np.array2string(std, precision=5)}\n")
     return 0

@@ -11,9 +11,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--scene, --size, --seed, --workers, --json."""
     from easyq_tui import options
 
-    parser.add_argument(
-        "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
-    )
+    parser.add_argument("--scene", default="driver", type=options.scene,
+                        help=options.SCENE_HELP + " (default driver)")
     parser.add_argument(
         "--size", type=options.pool, default=1000,
         help=f"number of trajectories N, {options.POOL_MIN}-{options.POOL_MAX} (default 1000)"
@@ -50,6 +49,7 @@ def main(args: argparse.Namespace) -> int:
     rank = psi_rank(pool.features, np.random.default_rng(args.seed))
     record = {
         "scene": scene.name,
+        "locator": scene.locator,
         "size": pool.size,
         "seed": pool.seed,
         "d": scene.d,

@@ -118,7 +118,7 @@ class Driver(Scene):
         feats = [lane, (v - 1.0) ** 2, heading, collision]
         return np.stack([f.mean(axis=1) for f in feats], axis=1)
 
-    def _trajectory(self, u: np.ndarray) -> Trajectory:
+    def trajectory(self, u: np.ndarray) -> Trajectory:
         ego = np.concatenate([EGO_START[None], ego_states(u[None])[0]])  # (51, 4)
         other = np.concatenate([OTHER_START[None], OTHER])
         # qpos: ego (x, y, theta), other (x, y, theta); the hinge angle is the heading.

@@ -116,7 +116,7 @@ class Fetch(Scene):
         assets["block.png"] = (gym / "textures" / "block.png").read_bytes()
         return xml, assets
 
-    def _compile(self) -> mujoco.MjModel:
+    def build_model(self) -> mujoco.MjModel:
         import mujoco
 
         xml, assets = self.mjcf()
@@ -233,7 +233,7 @@ class Fetch(Scene):
             out[k] = grip_features(self.simulate(u)["grip"])
         return out
 
-    def _trajectory(self, u: np.ndarray) -> Trajectory:
+    def trajectory(self, u: np.ndarray) -> Trajectory:
         run = self.simulate(u, record_qpos=True)
         times = np.arange(STEPS + 1) * CONTROL_DT
         return Trajectory(times=times, qpos=run["qpos"], mocap_pos=run["mocap_pos"])

@@ -102,7 +102,7 @@ class LDS(Scene):
         distance = np.abs(p - TARGET).mean(axis=1)
         return np.stack([speed, distance], axis=2).reshape(-1, 6)
 
-    def _trajectory(self, u: np.ndarray) -> Trajectory:
+    def trajectory(self, u: np.ndarray) -> Trajectory:
         p, _ = simulate(u[None])
         qpos = DISPLAY_SCALE * np.concatenate([np.zeros((1, 3)), p[0]])  # bead slides, from rest
         return Trajectory(times=np.arange(HORIZON + 1) / STEPS_PER_SECOND, qpos=qpos)

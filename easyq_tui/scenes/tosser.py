@@ -138,6 +138,6 @@ class Tosser(Scene):
         d4 = np.min(np.abs(y[:, -1, None] - BASKETS_Y), axis=1)
         return np.stack([forward, height, flips, np.exp(-C_BASKET * d4)], axis=1)
 
-    def _trajectory(self, u: np.ndarray) -> Trajectory:
+    def trajectory(self, u: np.ndarray) -> Trajectory:
         qpos = self.simulate(u[None])[0]
         return Trajectory(times=np.arange(STEPS + 1) * DT, qpos=qpos)
