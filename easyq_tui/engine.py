@@ -64,10 +64,8 @@ class SessionConfig:
     def __post_init__(self) -> None:
         from easyq_tui import scenes
 
-        if self.scene not in scenes.names():
-            raise EasyqError(
-                f"unknown scene {self.scene!r} (choose from {', '.join(scenes.names())})"
-            )
+        # The scene's locator as sessions store it (a plug-in file as its absolute path).
+        object.__setattr__(self, "scene", scenes.canonical(self.scene))
         if not self.methods or len(set(self.methods)) != len(self.methods):
             raise EasyqError("methods must be distinct and at least one")
         for method in self.methods:
@@ -239,7 +237,9 @@ class LoopSession:
 
         if path is None:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{config.scene}")
+            from easyq_tui import scenes
+
+            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{scenes.load(config.scene).name}")
         else:
             path = Path(path)
             _check_folder(path)
@@ -261,7 +261,8 @@ class LoopSession:
             record = SessionRecord(
                 config=config.to_json(),
                 pool={"scene": pool.scene, "size": pool.size, "seed": pool.seed,
-                      "fingerprint": pool.fingerprint},
+                      "fingerprint": pool.fingerprint,
+                      "definition": _scene_of(config).definition_hash},
                 rng=rng.bit_generator.state,
                 prior=prior,
             )
@@ -302,13 +303,21 @@ class LoopSession:
         lock = None if read_only else store.SessionLock.acquire(path)
         try:
             record = store.load(path)
-            if record.scene not in scenes.names():
-                raise SessionError(f"{path}: unknown scene {record.scene!r}")
+            try:
+                scene = scenes.load(record.scene)
+            except EasyqError as exc:
+                raise SessionError(f"{path}: {exc}") from None
             try:
                 config = SessionConfig.from_json(record.config)
             except SessionError as exc:
                 raise SessionError(f"{path}: {exc}") from None
-            d = scenes.load(config.scene).d
+            made_with = record.pool.get("definition")
+            if made_with is not None and made_with != scene.definition_hash:
+                raise SessionError(
+                    f"{path}: made with another version of the scene {scene.name!r} "
+                    f"({scene.locator}: definition {made_with[:12]}, now "
+                    f"{scene.definition_hash[:12]}); restore that version or start a new session")
+            d = scene.d
             if store.dimension(record) != d:
                 raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
                                    f"the {config.scene} scene has {d}")
@@ -601,6 +610,12 @@ def _check_folder(path: Path) -> None:
         raise EasyqError(f"{path}: the folder {folder} does not exist")
     if not folder.is_dir():
         raise EasyqError(f"{path}: {folder} is not a folder")
+
+
+def _scene_of(config: SessionConfig) -> Any:
+    from easyq_tui import scenes
+
+    return scenes.load(config.scene)
 
 
 def _claim(folder: Path, stem: str) -> tuple[Path, store.SessionLock]:

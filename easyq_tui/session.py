@@ -194,11 +194,13 @@ class ConfigDoc(_Struct):
     mode: Literal["run", "study"]
 
 
-class PoolDoc(_Struct):
+class PoolDoc(_Struct, omit_defaults=True):
     scene: Text
     size: Annotated[int, Meta(ge=options.POOL_MIN, le=options.POOL_MAX)]
     seed: Annotated[int, Meta(ge=0, le=options.SEED_MAX)]
     fingerprint: Text
+    definition: Text | None = None
+    """The scene's definition hash (absent in files made before it was stored)."""
 
 
 class _PCG64State(_Struct):
@@ -586,7 +588,7 @@ def check(record: SessionRecord) -> None:
     from easyq_tui import scenes
 
     config, pool = record.config, record.pool
-    if config["scene"] not in scenes.names():
+    if not scenes.is_locator(config["scene"]):
         raise SessionError(f"unknown scene {config['scene']!r}")
     if not (config["scene"] == pool["scene"]):
         raise SessionError("scene and pool disagree")

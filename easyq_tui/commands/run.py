@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The session's configuration (new sessions only) and the viewer's address."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", help="lds, driver (default), tosser or fetch")
+    parser.add_argument("--scene", type=options.scene, help=options.SCENE_HELP + " (default driver)")
     parser.add_argument("--session", metavar="PATH", help="resume this session file (or start it there)")
     parser.add_argument("--method", choices=METHODS, help="how questions are chosen (default information)")
     kind = parser.add_mutually_exclusive_group()

@@ -16,7 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--experiment", default="alignment", choices=EXPERIMENTS,
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
                              "continuous, pool-size (does a bigger pool learn faster?)")
-    parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
+    parser.add_argument("--scene", default="all",
+                        help="a scene (a name, my_scene.py, package.module:Class), a comma list, "
+                             "or 'all' (the built-in ones)")
     parser.add_argument("--methods", default="information,volume,random",
                         help="comma list of information, volume, random")
     parser.add_argument("--query-type", default="strict,weak", help="comma list of strict, weak")
@@ -90,7 +92,13 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
     args.pool = _pools(args.pool, args.experiment)
 
     all_scenes = tuple(scenes_mod.names())
-    scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
+    if args.scene == "all":
+        scenes = list(all_scenes)
+    else:
+        given = [t.strip() for t in args.scene.split(",") if t.strip()]
+        if not given:
+            raise EasyqError(f"no scene given (choose from {', '.join(all_scenes)})")
+        scenes = list(dict.fromkeys(scenes_mod.canonical(t) for t in given))
     methods = _names(args.methods, ("information", "volume", "random"), "method")
     qtypes = _names(args.query_type, ("strict", "weak"), "query type")
     for name, value, low in (("--users", args.users, 1), ("--queries", args.queries, 1),

@@ -11,7 +11,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """`--scene S --participant ID [--questions 30] [--session PATH] [--no-viewer] [--port P]`."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", default=None, help="lds, driver, tosser or fetch (default: driver)")
+    parser.add_argument("--scene", default=None, type=options.scene,
+                        help=options.SCENE_HELP + " (default: driver)")
     parser.add_argument("--participant", metavar="ID", default=None,
                         help="the participant's id (needed for a new study; kept in the session)")
     parser.add_argument("--questions", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
@@ -70,9 +71,7 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     if args.participant is None:
         raise EasyqError("a new study needs --participant ID")
     participant = study.check_participant(args.participant)
-    scene = args.scene or scenes.DEFAULT_SCENE
-    if scene not in scenes.names():
-        raise EasyqError(f"unknown scene {scene!r} (choose from {', '.join(scenes.names())})")
+    scene = scenes.canonical(args.scene or scenes.DEFAULT_SCENE)
     seed = study.participant_seed(participant, scene)
     config = study.study_config(scene, args.questions, np.random.default_rng(seed),
                                 pool_size=args.pool, n_samples=args.samples)
@@ -83,7 +82,7 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
 
         stamp = time.strftime("%Y%m%d-%H%M%S")
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in participant)
-        path = locations.sessions_dir() / f"study-{scene}-{safe}-{stamp}.json"
+        path = locations.sessions_dir() / f"study-{scenes.load(scene).name}-{safe}-{stamp}.json"
     session = LoopSession.create(config, path, progress=progress, before_pool=before_pool)
     study.update_meta(session, participant=participant, seed=seed, questions=args.questions)
     return session

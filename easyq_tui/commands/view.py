@@ -15,9 +15,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--scene, --pool, --seed, --host, --port (checked as in `easyq run`: easyq_tui.options)."""
     from easyq_tui import options
 
-    parser.add_argument(
-        "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
-    )
+    parser.add_argument("--scene", default="driver", type=options.scene,
+                        help=options.SCENE_HELP + " (default driver)")
     parser.add_argument(
         "--pool", type=options.pool, default=1000, metavar="N",
         help=f"pool size, {options.POOL_MIN}-{options.POOL_MAX} (default 1000)"

@@ -162,27 +162,25 @@ def _from_module(locator: str) -> Scene:
     module_name, cls_name = locator.split(":")
     try:
         module = _import(module_name)
-    except SceneError:
-        raise
-    except Exception as exc:  # noqa: BLE001
-        raise SceneError(f"scene {locator}: cannot import {module_name} ({_reason(exc)})") from None
+    except Exception as exc:  # noqa: BLE001 - the user's code: any failure is one line
+        hint = ("; is its package installed, or is easyq run from its folder?"
+                if isinstance(exc, ModuleNotFoundError) else "")
+        raise SceneError(f"scene {locator}: cannot import {module_name} "
+                         f"({_reason(exc)}{hint})") from None
     cls = _pick_class(module, cls_name, module_name)
     return _instance(cls, locator, "module", None)
 
 
 def _import(module_name: str) -> Any:
+    """The module, also looked for in the current folder (as `python -m` would)."""
     try:
         return importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
         here = os.getcwd()
         if exc.name is None or not module_name.startswith(exc.name) or here in sys.path:
             raise
-    sys.path.append(os.getcwd())  # `easyq` run from a project folder finds its modules
-    try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise SceneError(f"no module named {exc.name!r} (for scene {module_name}; "
-                         "is its package installed, or run easyq from its folder?)") from None
+    sys.path.append(here)
+    return importlib.import_module(module_name)
 
 
 def _from_entry_point(name: str, ep: Any) -> Scene:

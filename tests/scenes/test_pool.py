@@ -132,10 +132,10 @@ def test_cli_pool_json_line_and_reload(tmp_path: Path) -> None:
     assert len(lines) == 1
     rec = json.loads(lines[0])
     assert set(rec) == {
-        "scene", "size", "seed", "d", "feature_names", "feature_std", "psi_rank", "seconds",
-        "cache_path",
+        "scene", "locator", "size", "seed", "d", "feature_names", "feature_std", "psi_rank",
+        "seconds", "cache_path",
     }  # fmt: skip
-    assert rec["scene"] == "lds" and rec["size"] == 80 and rec["seed"] == 4 and rec["d"] == 6
+    assert rec["scene"] == rec["locator"] == "lds" and rec["size"] == 80 and rec["seed"] == 4 and rec["d"] == 6
     assert rec["psi_rank"] == 6 and len(rec["feature_std"]) == 6
     assert Path(rec["cache_path"]).is_file()
     assert Path(rec["cache_path"]).parent == tmp_path
