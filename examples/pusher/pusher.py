@@ -84,8 +84,8 @@ class Pusher(Scene):
 
     # The viewer: A and B side by side along y, seen from in front of the arms (+x), above.
     side_offset: ClassVar[tuple[float, float, float]] = (0.0, 1.6, 0.0)
-    camera_position: ClassVar[tuple[float, float, float]] = (2.5, -0.2, 1.6)
-    camera_look_at: ClassVar[tuple[float, float, float]] = (0.3, -0.2, -0.25)
+    camera_position: ClassVar[tuple[float, float, float]] = (3.0, -0.2, 1.9)
+    camera_look_at: ClassVar[tuple[float, float, float]] = (0.35, -0.2, -0.3)
     camera_fov: ClassVar[float] = 50.0
     trace_bodies: ClassVar[tuple[str, ...]] = ("tips_arm", "object")
     tint_bodies: ClassVar[tuple[str, ...]] = ("r_upper_arm_link", "r_forearm_link")
