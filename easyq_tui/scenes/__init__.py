@@ -255,8 +255,8 @@ def check(scene: Scene) -> None:
         if len(lists[attr]) != d:
             raise SceneError(f"{where}: {len(lists[attr])} `{attr}` for {d} feature names")
     try:
-        lower = np.asarray(getattr(scene, "lower"), dtype=np.float64)
-        upper = np.asarray(getattr(scene, "upper"), dtype=np.float64)
+        lower = np.asarray(scene.lower, dtype=np.float64)
+        upper = np.asarray(scene.upper, dtype=np.float64)
     except (AttributeError, TypeError, ValueError) as exc:
         raise SceneError(f"{where}: `lower` and `upper` must be arrays of numbers ({exc})") from None
     if lower.ndim != 1 or lower.shape != upper.shape or lower.size == 0:

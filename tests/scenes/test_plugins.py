@@ -438,7 +438,7 @@ def test_pusher_divisors_are_stored_beside_it(pusher) -> None:
 
 
 def test_pusher_rollout_moves_the_arm_and_the_object(pusher) -> None:
-    u = np.array([0.2, 0.42, 0.0, 1.3, 0.42, 0.0])  # sweep the gripper through the object
+    u = np.array([0.2, 0.38, 0.0, 0.8, 0.38, 0.0])  # lower the gripper, sweep it to the goal
     roll = pusher.rollout(u)
     obj = pusher.model.body("object").id
     tips = pusher.model.body("tips_arm").id
@@ -446,4 +446,47 @@ def test_pusher_rollout_moves_the_arm_and_the_object(pusher) -> None:
     assert np.linalg.norm(roll.xpos[-1, obj] - roll.xpos[0, obj]) > 0.1
     assert np.linalg.norm(roll.xpos[-1, tips] - roll.xpos[0, tips]) > 0.3
     raw = pusher.raw_features(u[None])[0]
-    assert raw[0] < 0.2  # pushed closer to the goal than its start, 0.29 m
+    assert raw[0] < 0.1  # pushed to within 10 cm of the goal (it starts 0.29 m away)
+    still = pusher.raw_features(np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]))[0]
+    assert still[0] == pytest.approx(0.2858, abs=1e-3)  # an arm at rest leaves it there
+
+
+async def test_easyq_run_on_the_pusher_asks_in_the_app_and_shows_both_arms(
+        pusher, cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`easyq run --scene examples/pusher/pusher.py` as the command builds it: the flags, the
+    session, the viewer; then two answers by key under Textual's Pilot."""
+    from easyq_tui import session as store
+    from easyq_tui.commands import run
+    from easyq_tui.tui.app import make_app
+    from tests.tui.helpers import settle
+
+    monkeypatch.chdir(REPO)
+    args = cli.build_parser().parse_args(
+        ["run", "--scene", "examples/pusher/pusher.py", "--pool", "50", "--port", "0"])
+    assert args.scene == str(PUSHER)
+    session = run.open_session(args, run.PoolProgress())
+    viewer = run.make_viewer(args, session.scene)
+    assert viewer is not None
+    app = make_app(session, viewer=viewer)
+    try:
+        async with app.run_test(size=(110, 34)) as pilot:
+            await settle(pilot)
+            for key in ("1", "2"):
+                await pilot.press(key)
+                await settle(pilot)
+            for _ in range(100):  # the viewer shows the third question's pair off the loop
+                if viewer._mode == "pair" and viewer._title.startswith("Question 3"):
+                    break
+                await pilot.pause(0.05)
+            assert viewer._mode == "pair" and viewer._title.startswith("Question 3")
+            assert viewer.url.startswith("http://127.0.0.1:")
+            # both copies of the arm are in the page, A and B side by side along y
+            a = viewer.node("/cand_a").position
+            b = viewer.node("/cand_b").position
+            np.testing.assert_allclose(np.asarray(b) - np.asarray(a), pusher.side_offset)
+    finally:
+        viewer.stop()
+        session.close()
+    record = store.load(session.path)
+    assert [q.answer for q in record.queries] == ["A", "B"]
+    assert record.scene == str(PUSHER) and session.path.name.endswith("-pusher.json")

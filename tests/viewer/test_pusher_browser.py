@@ -15,8 +15,8 @@ import pytest
 
 from easyq_tui.viewer.server import TINT_A, TINT_B
 
-from .cdp import halves
 from .cdp import both_options as cdp_both_options
+from .cdp import halves
 from .conftest import CHROMIUM
 
 PUSHER = Path(__file__).resolve().parents[2] / "examples" / "pusher" / "pusher.py"
