@@ -458,7 +458,7 @@ async def test_easyq_run_on_the_pusher_asks_in_the_app_and_shows_both_arms(
     from easyq_tui import session as store
     from easyq_tui.commands import run
     from easyq_tui.tui.app import make_app
-    from tests.tui.helpers import settle
+    from tests.tui.helpers import settle, text_of
 
     monkeypatch.chdir(REPO)
     args = cli.build_parser().parse_args(
@@ -480,6 +480,9 @@ async def test_easyq_run_on_the_pusher_asks_in_the_app_and_shows_both_arms(
                 await pilot.pause(0.05)
             assert viewer._mode == "pair" and viewer._title.startswith("Question 3")
             assert viewer.url.startswith("http://127.0.0.1:")
+            # the status line names the scene, not its path, so the viewer's address fits
+            status = text_of(pilot, "#status")
+            assert status.strip().startswith("easyq pusher ") and "3D view: http://127.0.0.1:" in status
             # both copies of the arm are in the page, A and B side by side along y
             a = viewer.node("/cand_a").position
             b = viewer.node("/cand_b").position

@@ -402,7 +402,7 @@ class QuestionScreen(Screen[None]):
         weak = self.question.weak if self.question is not None else config.query_type == "weak"
         method = self.question.method if self.question is not None else config.methods[0]
         parts = [
-            f"[b]easyq[/b] {config.scene}",
+            f"[b]easyq[/b] {self.session.scene.name}",  # a plug-in's locator is a long path
             f"3D view: [u]{url}[/u]" if url else "no 3D view",
             f"{len(self.session.records)} saved",
             "About Equal offered" if weak else "strict: A or B",
