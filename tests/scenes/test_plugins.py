@@ -493,3 +493,24 @@ async def test_easyq_run_on_the_pusher_asks_in_the_app_and_shows_both_arms(
     record = store.load(session.path)
     assert [q.answer for q in record.queries] == ["A", "B"]
     assert record.scene == str(PUSHER) and session.path.name.endswith("-pusher.json")
+
+
+def test_a_scene_with_no_framing_is_drawn_from_its_model_extent(tmp_path: Path, cache: Path) -> None:
+    """Only the required attributes: the viewer frames the model from its size."""
+    from easyq_tui.viewer import Viewer
+
+    path = write_scene(tmp_path / "bare", extra="\nBead.trace_bodies = ()\n")
+    scene = scenes.load(str(path))
+    assert scene.trace_bodies == () and scene.side_offset[0] > 0.5  # the 2 m rail, and a gap
+    assert scene.camera_position[1] < scene.camera_look_at[1]  # in front, looking at it
+    viewer = Viewer(scene, port=0)
+    viewer.start()
+    try:
+        a, b = (scene.rollout(u) for u in scene.sample_controls(2, np.random.default_rng(0)))
+        viewer.show_pair(a, b, title="Question 1", weak=True)
+        bead = scene.model.body("bead").id
+        offset = np.asarray(viewer.node("/cand_b").position) - viewer.node("/cand_a").position
+        np.testing.assert_allclose(offset, scene.side_offset)
+        assert a.xpos.shape[1] == scene.model.nbody and a.xpos[-1, bead, 0] != 0.0
+    finally:
+        viewer.stop()
