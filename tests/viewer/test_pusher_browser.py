@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from easyq_tui.viewer.server import TINT_A, TINT_B
+from easyq_tui.viewer.tracks import TINT_A, TINT_B
 
 from .cdp import both_options as cdp_both_options
 from .cdp import halves
@@ -40,7 +40,7 @@ def pusher_viewer():
 
 
 def test_every_geom_of_the_pusher_is_drawn_in_both_copies(pusher_viewer) -> None:
-    from easyq_tui.viewer.nodes import model_visuals
+    from easyq_tui.viewer.geometry import model_visuals
 
     scene, viewer, (a, _b) = pusher_viewer
     visuals = model_visuals(scene.model, hidden=scene.view_hidden_geoms)
