@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default="all",
                         help="a scene (a name, my_scene.py, package.module:Class), a comma list, "
                              "or 'all' (the built-in ones)")
+    parser.add_argument("--trajectories", metavar="FILE.npz", default=None,
+                        help="simulated users answer about recorded trajectories (an .npz or a "
+                             "folder of them; docs/api.md) instead of --scene's pools")
     parser.add_argument("--methods", default="information,volume,random",
                         help=f"comma list of {', '.join(names(Method))}")
     parser.add_argument("--query-type", default="strict,weak",
@@ -97,6 +100,26 @@ def _pools(text: str, experiment: str) -> int | list[int]:
     return sizes if experiment == "pool-size" else sizes[0]
 
 
+def _recorded(args: argparse.Namespace) -> str:
+    """--trajectories: checked, as the absolute path every run loads (and its pool size)."""
+    from pathlib import Path
+
+    from easyq_tui import trajectories
+    from easyq_tui.errors import EasyqError
+
+    if args.scene != "all":
+        raise EasyqError("--trajectories replaces --scene: the questions are about the file's "
+                         "trajectories")
+    if args.experiment in ("continuous", "pool-size"):
+        raise EasyqError(f"--experiment {args.experiment} needs a scene to simulate; recorded "
+                         "trajectories run alignment, stopping, about-equal or unknown-delta")
+    path = str(Path(args.trajectories).absolute())
+    if Path(args.trajectories).is_dir():
+        path = path.rstrip("/") + "/"  # a folder: so it reads as recorded trajectories anywhere
+    args.pool = trajectories.load(path).size
+    return path
+
+
 def _validate(args: argparse.Namespace) -> tuple[list[str], list[Method], list[QueryType]]:
     from easyq_tui import scenes as scenes_mod
     from easyq_tui.errors import EasyqError
@@ -106,7 +129,9 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[Method], list[Q
     args.pool = _pools(args.pool, args.experiment)
 
     all_scenes = tuple(scenes_mod.names())
-    if args.scene == "all":
+    if getattr(args, "trajectories", None) is not None:
+        scenes = [_recorded(args)]
+    elif args.scene == "all":
         scenes = list(all_scenes)
     else:
         given = [t.strip() for t in args.scene.split(",") if t.strip()]
@@ -228,9 +253,12 @@ def _main(args: argparse.Namespace) -> int:
 
 def _build_pools(bar: Any, scenes: set[str], size: int, seed: int, workers: int) -> None:
     """Build (or load from the cache) each pool once here, before the workers need it."""
+    from easyq_tui import trajectories
     from easyq_tui.pool import load_pool
 
     for scene in sorted(scenes):
+        if trajectories.is_path(scene):
+            continue  # read (and checked) already
         task = bar.add_task(f"pool {scene} ({size})", total=size)
 
         def progress(k: int, n: int, t: Any = task) -> None:
@@ -264,7 +292,9 @@ def _command(args: argparse.Namespace) -> str:
     """The command line that reproduces this run."""
     from easyq_tui.simulate.report import pools_text
 
-    parts = ["easyq simulate", f"--experiment {args.experiment}", f"--scene {args.scene}",
+    source = (f"--trajectories {args.trajectories}" if getattr(args, "trajectories", None)
+              else f"--scene {args.scene}")
+    parts = ["easyq simulate", f"--experiment {args.experiment}", source,
              f"--methods {args.methods}", f"--query-type {args.query_type}",
              f"--users {args.users}", f"--queries {args.queries}", f"--seed {args.seed}",
              f"--pool {pools_text(args.pool)}", f"--samples {args.samples}"]

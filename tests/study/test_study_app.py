@@ -17,13 +17,11 @@ from easyq_tui.cli import main
 from easyq_tui.commands.study import open_or_create
 from easyq_tui.engine import LoopSession
 from easyq_tui.errors import EasyqError
-from easyq_tui.tui.study import (
-    DoneScreen,
-    FinalScreen,
-    RankingScreen,
-    StudyApp,
-    StudyQuestionScreen,
-)
+from easyq_tui.tui.app import EasyqApp, make_study_app
+from easyq_tui.tui.screens.final import DoneScreen, FinalScreen
+from easyq_tui.tui.screens.ranking import RankingScreen
+from easyq_tui.tui.screens.study_question import StudyQuestionScreen
+from tests.tui.helpers import save_threads
 
 pytestmark = pytest.mark.slow
 SIZE = (110, 36)
@@ -37,8 +35,8 @@ def _args(path: Path, **over) -> argparse.Namespace:
     return argparse.Namespace(**values)
 
 
-def _app(session: LoopSession, **kw) -> StudyApp:
-    return StudyApp(session, debounce=0.0, final_evaluations=40, **kw)
+def _app(session: LoopSession, **kw) -> EasyqApp:
+    return make_study_app(session, debounce=0.0, final_evaluations=40, **kw)
 
 
 async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
@@ -58,7 +56,7 @@ async def _until(pilot, condition, what: str, patience: float = 120.0) -> None:
                          f"{len(pilot.app.session.records)} answers saved")
 
 
-def _screen_text(app: StudyApp) -> str:
+def _screen_text(app: EasyqApp) -> str:
     """What the terminal shows, as lower-case plain text (from Textual's SVG screenshot)."""
     svg = app.export_screenshot()
     body = svg[svg.index("<g class=\"terminal-"):] if "<g class=\"terminal-" in svg else svg
@@ -66,7 +64,7 @@ def _screen_text(app: StudyApp) -> str:
     return re.sub(r"[ \t]+", " ", text).lower()
 
 
-async def _answer_question(pilot, app: StudyApp, answer: str, easy: str, tell: str,
+async def _answer_question(pilot, app: EasyqApp, answer: str, easy: str, tell: str,
                            seen: list[str]) -> None:
     await _until(pilot, lambda: isinstance(app.screen, StudyQuestionScreen)
                  and app.screen.phase == "answer", "a question on screen")
@@ -85,6 +83,7 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
     session = open_or_create(_args(path))
     schedule = session.config.schedule
     assert Counter(schedule) == {"volume": 2, "information": 2}
+    threads = save_threads(session)
     app = _app(session)
     seen: list[str] = []
     answers = [("1", "6", "y"), ("2", "2", "n"), ("1", "7", "y"), ("2", "3", "n")]
@@ -104,6 +103,8 @@ async def test_a_whole_study_end_to_end(tmp_path: Path, capsys) -> None:
         await _until(pilot, lambda: isinstance(app.screen, DoneScreen), "the end")
         assert "thank you" in _screen_text(app)
     assert app.steps == ["ranking", "question", "final", "done"]
+    # Ranking, 4 answers, 4 × items, the final pair, the rating, finishing: all in workers.
+    assert len(threads) >= 12 and "MainThread" not in threads, threads
     # Blind: no screen the participant saw says which method asked.
     for text in [*seen, final_text]:
         for word in WORDS_THAT_TELL:
