@@ -524,7 +524,7 @@ def export(scene: Any, size: int, seed: int, out: Path | str, *, poses: bool = T
 
         frames = []
         for u in controls:
-            traj = scene._trajectory(u)
+            traj = scene.trajectory(u)
             t = np.arange(0.0, traj.times[-1] + 1e-9, 1.0 / fps)
             frames.append(_interp(t, traj.times, traj.qpos))
         length = max(len(f) for f in frames)
