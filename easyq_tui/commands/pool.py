@@ -67,8 +67,9 @@ def main(args: argparse.Namespace) -> int:
     console.print(
         f"{scene.name}: {pool.size} trajectories {how} in {seconds:.2f} s -> {pool.cache_path}"
     )
+    width = max(28, *(len(name) for name in scene.feature_names))
     for name, s in zip(scene.feature_names, std, strict=True):
-        console.print(f"  {name:<28} std {s:.3f}")
+        console.print(f"  {name:<{width}} std {s:.3f}")
     console.print(
         f"  psi rank {rank} of d = {scene.d}; {pool.size * (pool.size - 1) // 2} candidate pairs"
     )
