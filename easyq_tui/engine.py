@@ -73,10 +73,9 @@ class SessionConfig:
             if self.scene != RECORDED:
                 raise EasyqError(f"a session over recorded trajectories has scene {RECORDED!r}, "
                                  f"not {self.scene!r}")
-        elif self.scene not in scenes.names():
-            raise EasyqError(
-                f"unknown scene {self.scene!r} (choose from {', '.join(scenes.names())})"
-            )
+        else:
+            # The scene's locator as sessions store it (a plug-in file as its absolute path).
+            object.__setattr__(self, "scene", scenes.canonical(self.scene))
         if not self.methods or len(set(self.methods)) != len(self.methods):
             raise EasyqError("methods must be distinct and at least one")
         for method in self.methods:
@@ -250,7 +249,7 @@ class LoopSession:
 
         if path is None:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{config.scene}")
+            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{_scene_name(config)}")
         else:
             path = Path(path)
             _check_folder(path)
@@ -271,7 +270,9 @@ class LoopSession:
             record = SessionRecord(
                 config=config.to_json(),
                 pool={"scene": pool.scene, "size": pool.size, "seed": pool.seed,
-                      "fingerprint": pool.fingerprint},
+                      "fingerprint": pool.fingerprint,
+                      **({} if config.trajectories is not None
+                         else {"definition": scene.definition_hash})},
                 rng=rng.bit_generator.state,
                 prior=prior,
             )
@@ -316,9 +317,18 @@ class LoopSession:
             except SessionError as exc:
                 raise SessionError(f"{path}: {exc}") from None
             if config.trajectories is None:
-                if record.scene not in scenes.names():
-                    raise SessionError(f"{path}: unknown scene {record.scene!r}")
-                d = scenes.load(config.scene).d
+                try:
+                    scene = scenes.load(config.scene)
+                except EasyqError as exc:
+                    raise SessionError(f"{path}: {exc}") from None
+                made_with = record.pool.get("definition")
+                if made_with is not None and made_with != scene.definition_hash:
+                    raise SessionError(
+                        f"{path}: made with another version of the scene {scene.name!r} "
+                        f"({scene.locator}: definition {made_with[:12]}, now "
+                        f"{scene.definition_hash[:12]}); restore that version or start a new "
+                        "session")
+                d = scene.d
                 if store.dimension(record) != d:
                     raise SessionError(f"{path}: its samples have {store.dimension(record)} "
                                        f"features, the {config.scene} scene has {d}")
@@ -621,6 +631,13 @@ def _check_folder(path: Path) -> None:
         raise EasyqError(f"{path}: the folder {folder} does not exist")
     if not folder.is_dir():
         raise EasyqError(f"{path}: {folder} is not a folder")
+
+
+def _scene_name(config: SessionConfig) -> str:
+    """The scene's short name, for file names (a plug-in's locator is a path)."""
+    from easyq_tui import scenes
+
+    return config.scene if config.trajectories is not None else scenes.load(config.scene).name
 
 
 def _claim(folder: Path, stem: str) -> tuple[Path, store.SessionLock]:

@@ -195,11 +195,13 @@ class ConfigDoc(_Struct, omit_defaults=True):
     trajectories: Annotated[str, Meta(min_length=1, max_length=4096)] | None = None
 
 
-class PoolDoc(_Struct):
+class PoolDoc(_Struct, omit_defaults=True):
     scene: Text
     size: Annotated[int, Meta(ge=options.POOL_MIN, le=options.POOL_MAX)]
     seed: Annotated[int, Meta(ge=0, le=options.SEED_MAX)]
     fingerprint: Text
+    definition: Text | None = None
+    """The scene's definition hash (absent in files made before it was stored)."""
 
 
 class _PCG64State(_Struct):
@@ -592,7 +594,7 @@ def check(record: SessionRecord) -> None:
 
         if config["scene"] != RECORDED:
             raise SessionError(f"recorded trajectories with scene {config['scene']!r}")
-    elif config["scene"] not in scenes.names():
+    elif not scenes.is_locator(config["scene"]):
         raise SessionError(f"unknown scene {config['scene']!r}")
     if not (config["scene"] == pool["scene"]):
         raise SessionError("scene and pool disagree")

@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The session's configuration (new sessions only) and the viewer's address."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", help="lds, driver (default), tosser or fetch")
+    parser.add_argument("--scene", type=options.scene, help=options.SCENE_HELP + " (default driver)")
     parser.add_argument("--trajectories", metavar="FILE.npz",
                         help="ask about recorded trajectories (an .npz, or a folder of them; "
                              "docs/api.md) instead of a scene's pool")

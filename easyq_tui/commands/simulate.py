@@ -23,7 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--experiment", default=Experiment.ALIGNMENT.value, choices=names(Experiment),
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
                              "continuous, pool-size (does a bigger pool learn faster?)")
-    parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
+    parser.add_argument("--scene", default="all",
+                        help="a scene (a name, my_scene.py, package.module:Class), a comma list, "
+                             "or 'all' (the built-in ones)")
     parser.add_argument("--trajectories", metavar="FILE.npz", default=None,
                         help="simulated users answer about recorded trajectories (an .npz or a "
                              "folder of them; docs/api.md) instead of --scene's pools")
@@ -129,8 +131,13 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[Method], list[Q
     all_scenes = tuple(scenes_mod.names())
     if getattr(args, "trajectories", None) is not None:
         scenes = [_recorded(args)]
+    elif args.scene == "all":
+        scenes = list(all_scenes)
     else:
-        scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
+        given = [t.strip() for t in args.scene.split(",") if t.strip()]
+        if not given:
+            raise EasyqError(f"no scene given (choose from {', '.join(all_scenes)})")
+        scenes = list(dict.fromkeys(scenes_mod.canonical(t) for t in given))
     methods = _words(args.methods, Method, "method")
     qtypes = _words(args.query_type, QueryType, "query type", ("strict", "weak"))
     for name, value, low in (("--users", args.users, 1), ("--queries", args.queries, 1),

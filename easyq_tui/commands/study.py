@@ -17,7 +17,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """`--scene S --participant ID [--questions 30] [--session PATH] [--no-viewer] [--port P]`."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", default=None, help="lds, driver, tosser or fetch (default: driver)")
+    parser.add_argument("--scene", default=None, type=options.scene,
+                        help=options.SCENE_HELP + " (default: driver)")
     parser.add_argument("--trajectories", metavar="FILE.npz", default=None,
                         help="ask about recorded trajectories (docs/api.md) instead of a scene; "
                              "the final optimised pair is then skipped")
@@ -92,9 +93,7 @@ def open_or_create(args: argparse.Namespace,
         pool_size = trajectories.load(recorded).size
         scene = trajectories.RECORDED
     else:
-        scene = args.scene or scenes.DEFAULT_SCENE
-        if scene not in scenes.names():
-            raise EasyqError(f"unknown scene {scene!r} (choose from {', '.join(scenes.names())})")
+        scene = scenes.canonical(args.scene or scenes.DEFAULT_SCENE)
     seed = study.participant_seed(participant, scene)
     config = study.study_config(scene, args.questions, np.random.default_rng(seed),
                                 pool_size=pool_size, n_samples=args.samples,
@@ -106,7 +105,8 @@ def open_or_create(args: argparse.Namespace,
 
         stamp = time.strftime("%Y%m%d-%H%M%S")
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in participant)
-        path = locations.sessions_dir() / f"study-{scene}-{safe}-{stamp}.json"
+        short = scene if recorded is not None else scenes.load(scene).name  # not a plug-in's path
+        path = locations.sessions_dir() / f"study-{short}-{safe}-{stamp}.json"
     session = LoopSession.create(config, path, progress=progress, before_pool=before_pool)
     study.update_meta(session, participant=participant, seed=seed, questions=args.questions)
     return session
