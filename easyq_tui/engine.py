@@ -103,14 +103,15 @@ class LoopSession:
     """A question-asking session backed by its session file (see the module docstring)."""
 
     def __init__(self, path: Path, config: SessionConfig, record: SessionRecord, pool: Pool,
-                 read_only: bool = False, lock: store.SessionLock | None = None) -> None:
+                 read_only: bool = False, lock: store.SessionLock | None = None,
+                 scene: Scene | None = None) -> None:
         from easyq_tui import scenes
 
         self.path = Path(path)
         self.config = config
         self.record = record
         self.pool = pool
-        self.scene: Scene = scenes.load(config.scene)
+        self.scene: Scene = scene if scene is not None else scenes.load(config.scene)
         self.read_only = read_only
         self._lock = threading.RLock()
         self._question: Question | None = None
@@ -142,11 +143,10 @@ class LoopSession:
                 easyq; nothing is written then.
         """
         from easyq_tui import locations
-        from easyq_tui.pool import load_pool
 
         if path is None:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{config.scene}")
+            path, lock = _claim(locations.sessions_dir(), f"{stamp}-{_scene_name(config)}")
         else:
             path = Path(path)
             _check_folder(path)
@@ -160,20 +160,21 @@ class LoopSession:
                                  "another path)")
             if before_pool is not None:
                 before_pool(config)
-            pool = load_pool(config.scene, config.pool_size, config.seed,
-                             workers=os.cpu_count() or 1, progress=progress)
+            scene, pool = _source(config, path, progress)
             rng = _session_rng(config.seed)
             d = pool.features.shape[1]
-            prior = {m: _to_record(learner.prior(d, config.learner_config(m), rng))
+            prior = {m: _to_record(_prior(d, rng, config, m))
                      for m in config.methods}
             record = SessionRecord(
                 config=config,
                 pool=PoolInfo(scene=pool.scene, size=pool.size, seed=pool.seed,
-                              fingerprint=pool.fingerprint),
+                              fingerprint=pool.fingerprint,
+                              definition=None if config.trajectories is not None
+                              else scene.definition_hash),
                 rng=RngState.of(rng.bit_generator.state),
                 prior=prior,
             )
-            session = cls(path, config, record, pool, lock=lock)
+            session = cls(path, config, record, pool, lock=lock, scene=scene)
             try:
                 store.create(record, path)
             except FileExistsError:
@@ -204,7 +205,6 @@ class LoopSession:
                 left untouched.
         """
         from easyq_tui import scenes
-        from easyq_tui.pool import load_pool
 
         path = Path(path)
         lock = None if read_only else store.SessionLock.acquire(path)
@@ -213,20 +213,42 @@ class LoopSession:
             config = record.config
             if config.mode == "study":
                 _check_study_data(record, path)
-            d = scenes.load(config.scene).d
-            if store.dimension(record) != d:
-                raise SessionError(f"{path}: its samples have {store.dimension(record)} features, "
-                                   f"the {config.scene} scene has {d}")
+            if config.trajectories is None:
+                try:
+                    scene = scenes.load(config.scene)
+                except EasyqError as exc:
+                    raise SessionError(f"{path}: {exc}") from None
+                made_with = record.pool.definition
+                if made_with is not None and made_with != scene.definition_hash:
+                    raise SessionError(
+                        f"{path}: made with another version of the scene {scene.name!r} "
+                        f"({scene.locator}: definition {made_with[:12]}, now "
+                        f"{scene.definition_hash[:12]}); restore that version or start a new "
+                        "session")
+                d = scene.d
+                if store.dimension(record) != d:
+                    raise SessionError(f"{path}: its samples have {store.dimension(record)} "
+                                       f"features, the {config.scene} scene has {d}")
             # Everything the file says is checked; only now is the pool loaded (or built).
             if before_pool is not None:
                 before_pool(config)
-            pool = load_pool(config.scene, config.pool_size, config.seed,
-                             workers=os.cpu_count() or 1, progress=progress)
+            try:
+                scene, pool = _source(config, path, progress)
+            except EasyqError as exc:
+                if config.trajectories is None:
+                    raise
+                raise SessionError(f"{path}: its trajectories: {exc}") from None
+            if config.trajectories is not None and (
+                    pool.fingerprint != record.pool.fingerprint
+                    or store.dimension(record) != pool.features.shape[1]):
+                raise SessionError(f"{path}: its trajectories {pool.cache_path} changed since "
+                                   "the session began (their sha256 differs)")
             if pool.fingerprint != record.pool.fingerprint:
                 raise SessionError(f"{path}: made with a different pool (its trajectories are not "
                                    f"this machine's {config.scene} pool of {config.pool_size}, "
                                    f"seed {config.seed})")
-            session = cls(path, config, record, pool, read_only=read_only, lock=lock)
+            session = cls(path, config, record, pool, read_only=read_only, lock=lock,
+                          scene=scene)
         except BaseException:
             if lock is not None:
                 lock.release()
@@ -516,6 +538,13 @@ def _check_folder(path: Path) -> None:
         raise EasyqError(f"{path}: {folder} is not a folder")
 
 
+def _scene_name(config: SessionConfig) -> str:
+    """The scene's short name, for file names (a plug-in's locator is a path)."""
+    from easyq_tui import scenes
+
+    return config.scene if config.trajectories is not None else scenes.load(config.scene).name
+
+
 def _claim(folder: Path, stem: str) -> tuple[Path, store.SessionLock]:
     """A free name `<stem>.json` (or `<stem>-2.json`, ...) in `folder`, locked for this process.
 
@@ -539,9 +568,32 @@ def _claim(folder: Path, stem: str) -> tuple[Path, store.SessionLock]:
     raise EasyqError(f"{folder}: no free session name for {stem}")
 
 
+def _source(config: SessionConfig, path: Path, progress: Progress | None) -> tuple[Scene, Pool]:
+    """The session's scene and pool: recorded trajectories, or the scene's (cached) pool."""
+    if config.trajectories is not None:
+        from easyq_tui import trajectories
+
+        recorded = trajectories.load(trajectories.resolve(config.trajectories, path))
+        if recorded.size != config.pool_size:
+            raise trajectories.TrajectoriesError(
+                f"{recorded.path}: {recorded.size} trajectories, the session has "
+                f"{config.pool_size} (the file changed since the session began?)")
+        return recorded.scene, recorded.pool(config.seed)  # type: ignore[return-value]
+    from easyq_tui import scenes
+    from easyq_tui.pool import load_pool
+
+    return scenes.load(config.scene), load_pool(config.scene, config.pool_size, config.seed,
+                                                workers=os.cpu_count() or 1, progress=progress)
+
+
 def _session_rng(seed: int) -> np.random.Generator:
     # A stream of its own, apart from the one that built the pool from the same seed.
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0xEA5E])))
+
+
+def _prior(d: int, rng: np.random.Generator, config: SessionConfig, method: Method) -> Samples:
+    """The prior samples of `method`'s learner (the Python API draws its own with this)."""
+    return learner.prior(d, config.learner_config(method), rng)
 
 
 def _answer(word: str) -> Answer:

@@ -166,7 +166,8 @@ def best_subset(features: np.ndarray, samples: np.ndarray, k: int,
         for slot in range(k):
             cand, v = _best_member(r, current, slot, asked, k, beta)
             if v > value + 1e-12 and cand != current[slot]:
-                current[slot], value, changed = cand, v, True
+                current[slot], changed = cand, True
+                value = float(_information(r[current].T[None], beta)[0])
         if not changed:
             break
     key = _key(current)
@@ -177,16 +178,33 @@ def best_subset(features: np.ndarray, samples: np.ndarray, k: int,
 
 def _best_member(r: np.ndarray, current: list[int], slot: int | None, asked: set, k: int,
                  beta: float | np.ndarray) -> tuple[int, float]:
-    """The pool index that, put in `slot` (or appended), maximises the information gain."""
+    """The pool index that, put in `slot` (or appended), maximises the information gain.
+
+    With a = e^(beta R - c) and S the sum of a over the options, log p_k = beta R_k - c - log S,
+    so the person's entropy is log S - sum_k a_k (beta R_k - c) / S: every candidate is scored
+    from running sums over the other options, without forming the (N, M, K) softmax.
+    """
     others = [c for s, c in enumerate(current) if s != slot]
-    n = r.shape[0]
-    rewards = np.empty((n, r.shape[1], len(others) + 1))
-    rewards[:, :, :-1] = r[others].T[None]
-    rewards[:, :, -1] = r
-    values = _information(rewards, beta)
+    br = r * np.asarray(beta, dtype=float)
+    shifted = br - br.max(axis=0)
+    a = np.exp(shifted)
+    s = a[others].sum(axis=0) + a
+    if not np.all(s > 0):  # exp underflow (rewards hundreds apart): the plain formula
+        n = r.shape[0]
+        rewards = np.empty((n, r.shape[1], len(others) + 1))
+        rewards[:, :, :-1] = r[others].T[None]
+        rewards[:, :, -1] = r
+        values = _information(rewards, beta)
+    else:
+        inv = 1.0 / s
+        human = (np.log(s) - ((a * shifted)[others].sum(axis=0) + a * shifted) * inv).mean(axis=1)
+        pbar = [(a * inv).mean(axis=1)] + [(a[o] * inv).mean(axis=1) for o in others]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            robot = -sum(np.where(p > 0, p * np.log(p), 0.0) for p in pbar)
+        values = (robot - human) / LN2
     values[others] = -np.inf  # a member cannot be its own rival
     if len(others) + 1 == k and asked:
-        for cand in range(n):
+        for cand in range(len(values)):
             if _key(others + [cand]) in asked:
                 values[cand] = -np.inf
     best = int(np.argmax(values))

@@ -109,6 +109,7 @@ def study_config(
     *,
     pool_size: int = 1000,
     n_samples: int = 100,
+    trajectories: str | None = None,
 ) -> SessionConfig:
     """The engine configuration of one participant's study session.
 
@@ -121,6 +122,7 @@ def study_config(
         rng: the participant's generator (draws the schedule).
         pool_size: trajectories in the pool.
         n_samples: posterior samples M per method.
+        trajectories: recorded trajectories asked about instead (scene "recorded").
 
     Returns:
         A `SessionConfig` with strict questions, both methods and the saved schedule.
@@ -137,6 +139,7 @@ def study_config(
         mode="study",
         pool_size=pool_size,
         n_samples=n_samples,
+        trajectories=trajectories,
     )
 
 
@@ -185,7 +188,7 @@ def assign_sides(rng: np.random.Generator) -> dict[str, Method]:
 
 def final_is_tractable(scene: Scene) -> bool:
     """Whether the final optimised pair is asked in this scene (Driver, Tosser, LDS: yes)."""
-    return scene.z <= MAX_FINAL_CONTROLS
+    return getattr(scene, "controllable", True) and scene.z <= MAX_FINAL_CONTROLS
 
 
 @dataclass(frozen=True)

@@ -69,17 +69,33 @@ class SessionConfig:
     """The method that asks question k (the study's blind interleaving)."""
     max_questions: int | None = None
     mode: Mode = "run"
+    trajectories: str | None = None
+    """Recorded trajectories (a file or folder, `easyq_tui.trajectories`) the questions come
+    from instead of a scene's pool; then `scene` is "recorded" and `pool_size` their number. A
+    relative path is relative to the session file's folder."""
 
     def __post_init__(self) -> None:
-        from easyq_tui import scenes
+        self._check(stored=False)
 
-        if self.scene not in scenes.names():
-            raise EasyqError(
-                f"unknown scene {self.scene!r} (choose from {', '.join(scenes.names())})"
-            )
+    def _check(self, stored: bool) -> None:
+        """Parse and check every field; `stored`: the scene is a locator as a file stores it
+        (checked by its shape, not loaded: `engine` loads it)."""
+        from easyq_tui import scenes
+        from easyq_tui.trajectories import RECORDED
+
+        set_ = object.__setattr__  # frozen: the spellings become typed values once, here
+        if self.trajectories is not None:
+            if self.scene != RECORDED:
+                raise EasyqError(f"a session over recorded trajectories has scene {RECORDED!r}, "
+                                 f"not {self.scene!r}")
+        elif stored:
+            if not scenes.is_locator(self.scene):
+                raise EasyqError(f"unknown scene {self.scene!r}")
+        else:
+            # The scene's locator as sessions store it (a plug-in file as its absolute path).
+            set_(self, "scene", scenes.canonical(self.scene))
         if isinstance(self.methods, str):
             raise EasyqError(f"methods is a tuple of methods, not {self.methods!r}")
-        set_ = object.__setattr__  # frozen: the spellings become typed values once, here
         set_(self, "methods", tuple(_member(Method, m, "method") for m in self.methods))
         set_(self, "query_type", _member(QueryType, self.query_type, "query type"))
         set_(self, "cost_kind", _member(CostKind, self.cost_kind, "cost"))
@@ -134,15 +150,18 @@ class SessionConfig:
             scene=self.scene, methods=self.methods, query_type=self.query_type,
             delta=self.delta.to_json(), cost=self.cost, cost_kind=self.cost_kind,
             pool_size=self.pool_size, seed=self.seed, n_samples=self.n_samples,
-            schedule=self.schedule, max_questions=self.max_questions, mode=self.mode)
+            schedule=self.schedule, max_questions=self.max_questions, mode=self.mode,
+            trajectories=self.trajectories)
 
     @classmethod
     def of(cls, doc: ConfigDoc) -> SessionConfig:
         """From the file's record (EasyqError: a config easyq cannot use)."""
-        return cls(scene=doc.scene, methods=doc.methods, query_type=doc.query_type,
-                   delta=parse_delta(doc.delta), cost=doc.cost, cost_kind=doc.cost_kind,
-                   pool_size=doc.pool_size, seed=doc.seed, n_samples=doc.n_samples,
-                   schedule=doc.schedule, max_questions=doc.max_questions, mode=doc.mode)
+        config = object.__new__(cls)
+        for name in ("scene", "methods", "query_type", "delta", "cost", "cost_kind", "pool_size",
+                     "seed", "n_samples", "schedule", "max_questions", "mode", "trajectories"):
+            object.__setattr__(config, name, getattr(doc, name))
+        config._check(stored=True)
+        return config
 
     def to_json(self) -> dict[str, object]:
         """The stored config as JSON values."""

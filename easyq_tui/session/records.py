@@ -87,13 +87,15 @@ class Posterior(Record, frozen=True):
         return len(self.w[0])
 
 
-class PoolInfo(Record, frozen=True):
+class PoolInfo(Record, frozen=True, omit_defaults=True):
     """The pool the questions come from (its fingerprint is checked against this machine's)."""
 
     scene: Text
     size: PoolSize
     seed: Seed
     fingerprint: Text
+    definition: Text | None = None
+    """The scene's definition hash (absent in files made before it was stored)."""
 
 
 class PCG64State(Record, frozen=True):
@@ -133,7 +135,7 @@ class Finished(Record, frozen=True):
     """Answers when it ended."""
 
 
-class ConfigDoc(Record, frozen=True):
+class ConfigDoc(Record, frozen=True, omit_defaults=True):
     """`SessionConfig` as stored (ranges from easyq_tui.options; delta a number or "learn")."""
 
     scene: Text
@@ -148,6 +150,8 @@ class ConfigDoc(Record, frozen=True):
     schedule: Annotated[tuple[Method, ...], Meta(max_length=options.QUESTIONS_MAX)] | None
     max_questions: Annotated[int, Meta(ge=1, le=options.QUESTIONS_MAX)] | None
     mode: Mode
+    trajectories: Annotated[str, Meta(min_length=1, max_length=4096)] | None = None
+    """Absent (not null) in the files of scene sessions."""
 
 
 class QueryDoc(Record, frozen=True):
