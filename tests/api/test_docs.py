@@ -26,9 +26,11 @@ def test_a_docs_api_block_runs_verbatim(k: int, tmp_path: Path, monkeypatch, cap
     assert capsys.readouterr().out.strip()  # each prints what it learned
 
 
-def test_the_readme_part_is_the_one_in_docs_api() -> None:
-    """README-own-task.md (merged into the README's "Your own task") opens docs/api.md."""
-    snippet = (ROOT / "README-own-task.md").read_text().split("-->\n\n", 1)[1]
-    docs = (ROOT / "docs" / "api.md").read_text()
-    part = docs.split("Python API -->\n", 1)[1].split("<!-- end of the README part -->", 1)[0]
-    assert snippet.replace("[docs/api.md](docs/api.md)", "docs/api.md") == part
+def test_the_readme_snippet_is_the_one_in_docs_api() -> None:
+    """The README's "Your own task" Python API snippet is docs/api.md's first block (which runs)."""
+    readme = (ROOT / "README.md").read_text().split("## Your own task", 1)[1].split("\n## ", 1)[0]
+    assert python_blocks_text(readme) == python_blocks(ROOT / "docs" / "api.md")[:1]
+
+
+def python_blocks_text(text: str) -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
