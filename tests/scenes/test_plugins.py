@@ -240,7 +240,7 @@ def test_session_of_a_plugin_resumes_from_anywhere_and_refuses_another_version(
     session.close()
     record = store.load(session.path)
     assert record.scene == str(path.resolve())
-    assert record.pool["definition"] == scenes.load(str(path)).definition_hash
+    assert record.pool.definition == scenes.load(str(path)).definition_hash
     monkeypatch.chdir(REPO)
     fresh_load(path)
     resumed = LoopSession.open(session.path)
@@ -491,7 +491,7 @@ async def test_easyq_run_on_the_pusher_asks_in_the_app_and_shows_both_arms(
         viewer.stop()
         session.close()
     record = store.load(session.path)
-    assert [q.answer for q in record.queries] == ["A", "B"]
+    assert [q.answer.word for q in record.queries] == ["A", "B"]
     assert record.scene == str(PUSHER) and session.path.name.endswith("-pusher.json")
 
 
