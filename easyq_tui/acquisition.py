@@ -183,7 +183,7 @@ def objective(name: str) -> Callable[..., np.ndarray]:
         return OBJECTIVES[name]
     except (KeyError, TypeError):
         raise EasyqError(
-            f"unknown method {name!r} (choose from {', '.join(OBJECTIVES)})"
+            f"unknown method {name!r} (choose from {', '.join((*OBJECTIVES, *PLANNER_METHODS))})"
         ) from None
 
 
@@ -432,7 +432,8 @@ def best_pair(
         samples: (M, d) posterior samples of w.
         delta: scalar or (M,) per-sample About-Equal threshold (pass Samples.delta as is when
             delta is learned); 0 means strict questions.
-        method: "information", "volume" or "random".
+        method: "information", "volume", "random", or a planner method ("disagreement",
+            "max-regret", "thompson": see `best_planner_pair`).
         exclude: pairs (i, j) not to ask (either order), e.g. the ones already asked.
         cost: c(Q), a stopping.Cost or any callable psi (Q, d) -> (Q,); subtracted from the
             objective.
@@ -451,6 +452,13 @@ def best_pair(
         EasyqError: unknown method, a pool of fewer than 2, or every pair excluded.
     """
     numerics.check_inputs(features, samples, delta, beta)  # NaN in, j = -1 out, otherwise
+    if method in PLANNER_METHODS:
+        pair = best_planner_pair(features, samples, method, exclude, delta=delta, beta=beta,
+                                 cost=cost, rng=rng)
+        if progress is not None:
+            total = len(features) * (len(features) - 1) // 2
+            progress(total, total)
+        return pair
     objective(method)
     w = _w(samples)
     f = _check_pool(features, w)
@@ -634,3 +642,338 @@ def best_pair_reference(
     if best[0] < 0:
         raise EasyqError("every pair of the pool has been asked")
     return best
+
+
+# ---- planner methods: questions between the best trajectories of two posterior samples -------
+#
+# Disagreement, max regret and Thompson sampling (as in APReL) do not score a pair's answer
+# distribution. They pick two posterior samples (a, b) and ask the pair of pool trajectories
+# (o_a, o_b) that each one's reward ranks first, o_m = argmax_xi w_m . Phi(xi) (each sample's
+# "planner" is an exhaustive search of the pool). They ignore delta and beta: the answer model
+# only enters through the posterior. easyq's samples are MCMC draws, all of weight 1/M (the
+# densities APReL multiplies in are unnormalised and unknown here), and weight vectors are
+# compared as directions w / |w| (the reward's scale does not change a planner's choice).
+
+DISAGREEMENT_LAMBDA = 0.01
+"""lambda of Katz et al.'s disagreement p_a p_b + lambda |w_a - w_b| (APReL's default)."""
+PLANNER_METHODS = ("disagreement", "max-regret", "thompson")
+
+
+def _unit(w: np.ndarray) -> np.ndarray:
+    return w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), 1e-12)
+
+
+def _sample_weights(weights: np.ndarray | None, m: int) -> np.ndarray:
+    return np.full(m, 1.0 / m) if weights is None else np.asarray(weights, dtype=float)
+
+
+def sample_optima(features: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """Each sample's best pool trajectory o_m = argmax_xi w_m . Phi(xi) (ties: lowest index).
+
+    Args:
+        features: (N, d) pool features.
+        samples: (M, d) posterior samples.
+
+    Returns:
+        (M,) pool indices.
+    """
+    return np.argmax(np.asarray(features, dtype=float) @ _w(samples).T, axis=0)
+
+
+def disagreement(samples: np.ndarray, a: np.ndarray, b: np.ndarray, *,
+                 weights: np.ndarray | None = None,
+                 lam: float = DISAGREEMENT_LAMBDA) -> np.ndarray:
+    """Disagreement of sample pairs (Katz et al. 2019, "Learning an urban air mobility encounter
+    model from expert preferences", DASC; arXiv:1907.05575): p_a p_b + lam |u_a - u_b|.
+
+    u = w / |w|; p the samples' posterior weights (default 1/M each, MCMC draws), so by default
+    the pair of directions farthest apart wins. The question asked is (o_a, o_b).
+
+    Args:
+        samples: (M, d) posterior samples.
+        a, b: (P,) sample indices of the pairs.
+        weights: (M,) posterior weight of each sample, or None for 1/M.
+        lam: the trade-off lambda.
+
+    Returns:
+        (P,) values >= 0.
+    """
+    u = _unit(_w(samples))
+    p = _sample_weights(weights, len(u))
+    return p[a] * p[b] + lam * np.linalg.norm(u[a] - u[b], axis=1)
+
+
+def max_regret(samples: np.ndarray, a: np.ndarray, b: np.ndarray, psi: np.ndarray, *,
+               weights: np.ndarray | None = None) -> np.ndarray:
+    """Regret of sample pairs (Wilde, Kulic and Smith 2020, "Active preference learning using
+    maximum regret", IROS; arXiv:2005.04067): p_a p_b [(u_a - u_b) . psi].
+
+    psi = Phi(i) - Phi(j) for the question (i, j) planned for (a, b), normally (o_a, o_b); then
+    u_a . psi = R_a(o_a) - R_a(o_b) >= 0 is what following b's best trajectory costs under a's
+    reward, and u_b . (-psi) the converse: the sum is the pair's symmetric regret. Wilde et al.
+    use the ratio 1 - R_a(o_b) / R_a(o_a), which needs positive rewards; pool rewards here have
+    either sign, so the difference of unit-direction rewards is used (scale-free all the same).
+
+    Args:
+        samples: (M, d) posterior samples.
+        a, b: (P,) sample indices of the pairs.
+        psi: (P, d) Phi(i) - Phi(j) of each pair's question, i planned for a, j for b.
+        weights: (M,) posterior weight of each sample, or None for 1/M.
+
+    Returns:
+        (P,) values (>= 0 for the planners' own optima).
+    """
+    u = _unit(_w(samples))
+    p = _sample_weights(weights, len(u))
+    return p[a] * p[b] * np.einsum("pd,pd->p", u[a] - u[b], np.asarray(psi, dtype=float))
+
+
+def thompson(a: np.ndarray, *, rng: np.random.Generator) -> np.ndarray:
+    """Thompson sampling of a question (Tucker et al. 2020, "Preference-based learning for
+    exoskeleton gait optimization", ICRA; arXiv:1909.12316): iid uniform scores of the sample
+    pairs, so the argmax is a uniformly random pair of posterior draws (a, b), and the question
+    (o_a, o_b) asks each draw's best trajectory. Over the candidate pairs (those whose optima make
+    a new question, see `planner_candidates`) pool pair {i, j} is asked with probability
+    proportional to m_i m_j, m_k the samples whose best trajectory is k.
+
+    Args:
+        a: (P,) sample pairs (only the count is used).
+        rng: the generator.
+
+    Returns:
+        (P,) values in [0, 1).
+    """
+    return rng.random(len(a))
+
+
+def _is_excluded(lo: np.ndarray, hi: np.ndarray, ptr: np.ndarray, idx: np.ndarray,
+                 n: int) -> np.ndarray:
+    banned = np.repeat(np.arange(n), np.diff(ptr)) * n + idx
+    return np.isin(lo * n + hi, banned)
+
+
+def planner_candidates(features: np.ndarray, samples: np.ndarray,
+                       exclude: Collection[tuple[int, int]] = ()
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The sample pairs a planner method chooses among, and the question each would ask.
+
+    The candidates are the sample pairs a < b whose optima (o_a, o_b) differ and are not yet
+    asked (either order). When there is none (the samples agree on one best trajectory, or every
+    such pair is asked), every sample pair a < b is a candidate and asks the best new question
+    for its two planners: argmax over unasked (i, j), i != j, of R_a(i) + R_b(j), R_m = w_m . Phi
+    (ties: a's rank first, then b's; see `_kernels_more.constrained_pairs`).
+
+    Args:
+        features: (N, d) pool features.
+        samples: (M, d) posterior samples, M >= 2.
+        exclude: pairs already asked (either order).
+
+    Returns:
+        (a, b, i, j), each (P,) int64 in row-major order of (a, b); question (i, j) has i
+        planned for a and j for b (not sorted).
+
+    Raises:
+        EasyqError: M < 2, or every pair of the pool is excluded.
+    """
+    w = _w(samples)
+    f = _check_pool(features, w)
+    n, m = len(f), len(w)
+    if m < 2:
+        raise EasyqError("a planner method needs at least 2 posterior samples")
+    ptr, idx = _excluded(exclude, n)
+    if len(idx) >= n * (n - 1) // 2:
+        raise EasyqError("every pair of the pool has been asked")
+    rewards = f @ w.T
+    o = np.argmax(rewards, axis=0)
+    a, b = np.triu_indices(m, 1)
+    i, j = o[a], o[b]
+    ok = (i != j) & ~_is_excluded(np.minimum(i, j), np.maximum(i, j), ptr, idx, n)
+    if ok.any():
+        return a[ok], b[ok], i[ok], j[ok]
+    from easyq_tui import _kernels_more
+
+    k = min(n, len(idx) + 2)  # i in a's top k and j in b's top k suffice (k - 1 > asked pairs)
+    top = np.argsort(-rewards, axis=0, kind="stable")[:k].T.astype(np.int64)
+    qi, qj = _kernels_more.constrained_pairs(top, np.ascontiguousarray(rewards), ptr, idx,
+                                             a.astype(np.int64), b.astype(np.int64))
+    return a, b, qi, qj
+
+
+def planner_scores(method: str, features: np.ndarray, samples: np.ndarray, a: np.ndarray,
+                   b: np.ndarray, i: np.ndarray, j: np.ndarray,
+                   rng: np.random.Generator | None = None) -> np.ndarray:
+    """A planner method's objective of candidate sample pairs (see `planner_candidates`).
+
+    Returns:
+        (P,) values: `disagreement`, `max_regret` or `thompson`'s.
+    """
+    if method == "disagreement":
+        return disagreement(samples, a, b)
+    if method == "max-regret":
+        f = np.asarray(features, dtype=float)
+        return max_regret(samples, a, b, f[i] - f[j])
+    if method == "thompson":
+        if rng is None:
+            raise EasyqError("method 'thompson' needs a random generator (rng)")
+        return thompson(a, rng=rng)
+    raise EasyqError(f"{method!r} is not a planner method ({', '.join(PLANNER_METHODS)})")
+
+
+def best_planner_pair(features: np.ndarray, samples: np.ndarray, method: str,
+                      exclude: Collection[tuple[int, int]] = (), *,
+                      delta: float | np.ndarray = 0.0, beta: float | np.ndarray = 1.0,
+                      cost: CostFn | None = None,
+                      rng: np.random.Generator | None = None) -> tuple[int, int, float]:
+    """`best_pair` of a planner method: the best candidate sample pair's question.
+
+    Returns:
+        (i, j, value), i < j; value is the method's objective minus cost (for "thompson", as
+        for "random", the information gain of the question minus its cost). Ties go to the
+        first sample pair in row-major order.
+    """
+    a, b, qi, qj = planner_candidates(features, samples, exclude)
+    f = np.asarray(features, dtype=float)
+    v = planner_scores(method, f, samples, a, b, qi, qj, rng)
+    if method == "thompson":
+        k = int(np.argmax(v))
+        i, j = sorted((int(qi[k]), int(qj[k])))
+        psi = (f[i] - f[j])[None, :]
+        value = float(information_gain(psi, samples, delta, beta)[0])
+        return i, j, value - (0.0 if cost is None else float(np.asarray(cost(psi))[0]))
+    if cost is not None:
+        v = v - np.asarray(cost(f[qi] - f[qj]), dtype=float)
+    k = int(np.argmax(v))
+    i, j = sorted((int(qi[k]), int(qj[k])))
+    return i, j, float(v[k])
+
+
+# ---- top_pairs: the candidates of a batch ---------------------------------------------------
+
+# Below this many unasked pairs `top_pairs` scores every pair with the numpy objective.
+TOP_BRUTE_PAIRS = 20_000
+
+
+def top_pairs(features: np.ndarray, samples: np.ndarray, delta: float | np.ndarray = 0.0,
+              method: str = "information", exclude: Collection[tuple[int, int]] = (),
+              count: int = 100, *, rng: np.random.Generator | None = None,
+              beta: float | np.ndarray = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The `count` best distinct unasked pairs of a pool under a method's objective.
+
+    information / volume: every pair is scored by `best_pair`'s compiled kernel; t, the count-th
+    largest of the rows' best values, bounds the top count from below (those rows hold at least
+    count pairs >= t), so only pairs >= t - 2 tol are listed and rescored in float64 (ranked by
+    the kernel's value when more than TOP_BRUTE_PAIRS). Planner methods: the candidate sample
+    pairs' questions, each pool pair at its best sample pair's value. random: count uniformly
+    random unasked pairs. random and thompson rank by their uniform scores (`random_score`,
+    `thompson`), so their top pairs are a uniformly random draw.
+
+    Args:
+        features, samples, delta, method, exclude, rng, beta: as `best_pair`.
+        count: how many pairs (fewer when fewer exist).
+
+    Returns:
+        (i, j, value), each (C,), best first, i < j; value: the objective (without cost).
+    """
+    numerics.check_inputs(features, samples, delta, beta)
+    w = _w(samples)
+    f = _check_pool(features, w)
+    n = len(f)
+    ptr, idx = _excluded(exclude, n)
+    free = n * (n - 1) // 2 - len(idx)
+    if free <= 0:
+        raise EasyqError("every pair of the pool has been asked")
+    count = max(1, min(int(count), free))
+    if method in PLANNER_METHODS:
+        a, b, qi, qj = planner_candidates(f, w, exclude)
+        v = planner_scores(method, f, w, a, b, qi, qj, rng)
+        lo, hi = np.minimum(qi, qj), np.maximum(qi, qj)
+        order = np.argsort(-v, kind="stable")
+        _, first = np.unique((lo * n + hi)[order], return_index=True)
+        keep = order[np.sort(first)][:count]
+        return lo[keep], hi[keep], v[keep]
+    objective(method)
+    if method == "random":
+        if rng is None:
+            raise EasyqError("method 'random' needs a random generator (rng)")
+        codes: list[int] = []
+        banned = set((np.repeat(np.arange(n), np.diff(ptr)) * n + idx).tolist())
+        while len(codes) < count:  # rejection while free pairs are many; enumeration below
+            if len(banned) > n * (n - 1) // 4:
+                allc = [c for c in _all_codes(n) if c not in banned]
+                codes += [allc[k] for k in rng.permutation(len(allc))[:count - len(codes)]]
+                break
+            i, j = sorted(int(x) for x in rng.choice(n, size=2, replace=False))
+            if i * n + j not in banned:
+                banned.add(i * n + j)
+                codes.append(i * n + j)
+        c = np.asarray(codes, dtype=np.int64)
+        return c // n, c % n, np.sort(random_score(c, w, rng=rng))[::-1]
+    if free <= TOP_BRUTE_PAIRS:
+        ii, jj = _pairs_of_rows(0, n - 1, n)
+        keep = ~_is_excluded(ii, jj, ptr, idx, n)
+        ci, cj = ii[keep], jj[keep]
+        v = _scores(method, f[ci] - f[cj], w, delta, beta, None)
+    else:
+        ci, cj, v = _kernel_candidates(f, w, delta, beta, method, ptr, idx, count)
+    order = np.argsort(-v, kind="stable")[:count]
+    return ci[order], cj[order], v[order]
+
+
+def _all_codes(n: int) -> list[int]:
+    ii, jj = _pairs_of_rows(0, n - 1, n)
+    return (ii * n + jj).tolist()
+
+
+def _kernel_candidates(f: np.ndarray, w: np.ndarray, delta: float | np.ndarray,
+                       beta: float | np.ndarray, method: str, ptr: np.ndarray, idx: np.ndarray,
+                       count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every pair within float32 tolerance of the top `count` (see `top_pairs`), with values."""
+    from easyq_tui import _kernels
+
+    n, m = len(f), len(w)
+    weak = not _is_strict(delta)
+    dl = np.broadcast_to(np.asarray(delta, dtype=float), (m,)).astype(float)
+    r, half = _shifted_rewards(f, w, beta)
+    reach = half + (float(dl.max()) if weak else 0.0)
+    if reach > FLOAT32_RANGE:  # wide rewards: all pairs in float64 numpy, in blocks
+        ii, jj = _pairs_of_rows(0, n - 1, n)
+        keep = ~_is_excluded(ii, jj, ptr, idx, n)
+        return ii[keep], jj[keep], _scores(method, f[ii[keep]] - f[jj[keep]], w, delta, beta,
+                                           None)
+    ft = np.float32
+    ar, cst, c = kernel_inputs(r, dl if weak else None, ft)
+    vals = np.full(n, -np.inf)
+    js = np.full(n, -1, dtype=np.int64)
+    volume = method == "volume"
+    no_cost = np.zeros(0)
+
+    def kernel(rows: np.ndarray, thresh: float, cand: tuple) -> int:
+        if weak:
+            return _kernels.weak_rows(ar, cst, c, volume, 0, 0.0, f, no_cost, ptr, idx, rows,
+                                      thresh, vals, js, *cand)
+        return _kernels.strict_rows(ar, c, 120, volume, 0, 0.0, f, no_cost, ptr, idx, rows,
+                                    thresh, vals, js, *cand)
+
+    none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n), None)
+    finite = np.sort(vals[np.isfinite(vals)])[::-1]
+    if count > len(finite):  # fewer rows than pairs wanted: list every pair
+        thresh = -1e300  # above -inf, the excluded pairs' value
+    else:
+        thresh = float(finite[count - 1]) - 2 * rank_tolerance(ft, method, weak)
+    rows = np.flatnonzero(vals >= thresh)
+
+    def collect(block: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        cap = 1024
+        while True:
+            cand = (np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap))
+            found = kernel(block, thresh, cand)
+            if found <= cap:
+                return cand[0][:found], cand[1][:found], cand[2][:found]
+            cap = found
+
+    parts = _run_blocks(collect, _blocks(n, rows), None)
+    ci, cj, cv = (np.concatenate([p[k] for p in parts]) for k in range(3))
+    if len(ci) <= TOP_BRUTE_PAIRS:
+        cv = _scores(method, f[ci] - f[cj], w, delta, beta, None)
+    return ci, cj, cv

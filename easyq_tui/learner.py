@@ -12,6 +12,8 @@ asked pairs and the random generator), so a session file that stores those repla
   method's objective minus the cost c(Q) (for information gain; the other methods ignore the
   cost), with the stop value r* = max_Q [IG(Q) - c(Q)] of Theorem 3 and the predicted answer
   probabilities. For information gain r* comes from the same search.
+- `choose_batch(samples, features, config, asked, rng, size, how)`: B questions at once from
+  the objective's top candidates, picked greedily, by medoids or by a DPP (`batches`).
 - `update(history, config, rng)`: posterior samples given every answer so far.
 - `predict(samples, psi, config)`: P(answer) under the posterior, by the one answer model
   `choice_model.answer_log_probs`.
@@ -204,7 +206,8 @@ def choose(samples: Samples, features: np.ndarray, config: LearnerConfig,
     """The next question: the best unasked pair of the pool (paper Eq. 8).
 
     Information gain asks argmax_Q [IG(Q) - c(Q)]; its r* is that pair's value, so the stop
-    value costs nothing more. Volume removal and random ignore the cost when choosing; their r*
+    value costs nothing more. Volume removal, random and the planner methods (disagreement,
+    max-regret, thompson: `acquisition.best_planner_pair`) ignore the cost when choosing; their r*
     (when `stop_value`) needs a second search, by information gain.
 
     Args:
@@ -260,3 +263,50 @@ def update(history: History, config: LearnerConfig, rng: np.random.Generator) ->
     delta: float | str = "learn" if isinstance(config.delta, Learned) else config.delta.value
     return posterior.sample_posterior(history.psi, history.answers, history.weak, rng,
                                       delta=delta, config=config.sampler)
+
+
+def choose_batch(samples: Samples, features: np.ndarray, config: LearnerConfig,
+                 asked: Collection[tuple[int, int]], rng: np.random.Generator, size: int,
+                 how: str = "greedy") -> list[Question]:
+    """B questions at once, to be answered without an update in between (`easyq_tui.batches`).
+
+    The candidates are the C = batches.CANDIDATES_PER_QUESTION * B best unasked pairs under the
+    method's objective (`acquisition.top_pairs`, cost ignored); the batch rule `how` (greedy,
+    medoids, dpp) picks B distinct pairs among them.
+
+    Args:
+        samples, features, config, asked, rng: as `choose`.
+        size: B >= 1.
+        how: the batch rule.
+
+    Returns:
+        min(B, unasked pairs) questions, distinct pairs, none of them in `asked`; stop_value None.
+
+    Raises:
+        EasyqError: size < 1, unknown rule, or every pair has been asked.
+    """
+    from easyq_tui import batches
+
+    if size < 1:
+        raise EasyqError(f"a batch holds at least 1 question, not {size}")
+    if how not in batches.BatchHow.__members__.values():
+        raise EasyqError(f"unknown batch rule {how!r} (choose from "
+                         f"{', '.join(m.value for m in batches.BatchHow)})")
+    features = np.asarray(features, dtype=float)
+    delta = config.model_delta(samples)
+    beta = 1.0 if samples.beta is None else samples.beta
+    ci, cj, cv = acquisition.top_pairs(features, samples.w, delta, config.method.value,
+                                       tuple(asked), batches.CANDIDATES_PER_QUESTION * size,
+                                       rng=rng, beta=beta)
+    psi_all = features[ci] - features[cj]
+    pick = batches.select(how, psi_all, cv, size)
+    psi = psi_all[pick]
+    info = acquisition.information_gain(psi, samples.w, delta, beta)
+    costs = config.stop_cost(psi)
+    # random and thompson report the information gain as their value, as `choose` does
+    drawn = config.method in (Method.RANDOM, Method.THOMPSON)
+    return [Question(i=int(ci[k]), j=int(cj[k]), psi=psi[n],
+                     value=float(info[n] if drawn else cv[k]),
+                     info_gain=float(info[n]), cost=float(costs[n]), stop_value=None,
+                     probs=predict(samples, psi[n], config))
+            for n, k in enumerate(pick)]

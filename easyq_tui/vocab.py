@@ -65,6 +65,12 @@ class Method(StrEnum):
     """Maximise the expected volume removal (paper Eq. 1/2)."""
     RANDOM = "random"
     """A uniformly random unasked pair."""
+    DISAGREEMENT = "disagreement"
+    """The best trajectories of the two posterior samples farthest apart (Katz et al. 2019)."""
+    MAX_REGRET = "max-regret"
+    """The best trajectories of the two samples with the largest mutual regret (Wilde et al. 2020)."""
+    THOMPSON = "thompson"
+    """The best trajectories of two random posterior samples (Tucker et al. 2020)."""
 
 
 class QueryType(StrEnum):
