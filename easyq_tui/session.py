@@ -167,7 +167,7 @@ class DiskState:
 
 Finite = Annotated[float, Meta(ge=-FLOAT_MAX, le=FLOAT_MAX)]
 Probability = Annotated[float, Meta(ge=0.0, le=1.0)]
-Method = Literal["information", "volume", "random"]
+Method = Literal["information", "volume", "random", "disagreement", "max-regret", "thompson"]
 Text = Annotated[str, Meta(max_length=200)]
 Index = Annotated[int, Meta(ge=0, lt=options.POOL_MAX)]
 U128 = Annotated[int, Meta(ge=0)]

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import argparse
 
+from easyq_tui.vocab import Method, names
+
 HELP = "answer easy questions in the terminal; the robot learns what you want"
 
-METHODS = ("information", "volume", "random")
+METHODS = names(Method)
 
 
 def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:

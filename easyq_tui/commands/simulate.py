@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from easyq_tui.vocab import Method, names
+
 HELP = "Reproduce the paper's experiments with simulated users (local processes or Dask)."
 
 EXPERIMENTS = ("alignment", "stopping", "about-equal", "unknown-delta", "continuous", "pool-size")
@@ -18,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "continuous, pool-size (does a bigger pool learn faster?)")
     parser.add_argument("--scene", default="all", help="a scene name, a comma list, or 'all'")
     parser.add_argument("--methods", default="information,volume,random",
-                        help="comma list of information, volume, random")
+                        help=f"comma list of {', '.join(names(Method))}")
     parser.add_argument("--query-type", default="strict,weak", help="comma list of strict, weak")
     parser.add_argument("--users", type=options.positive(1_000_000, "a number of users"),
                         default=100, help="simulated users per condition")
@@ -91,7 +93,7 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
 
     all_scenes = tuple(scenes_mod.names())
     scenes = list(all_scenes) if args.scene == "all" else _names(args.scene, all_scenes, "scene")
-    methods = _names(args.methods, ("information", "volume", "random"), "method")
+    methods = _names(args.methods, names(Method), "method")
     qtypes = _names(args.query_type, ("strict", "weak"), "query type")
     for name, value, low in (("--users", args.users, 1), ("--queries", args.queries, 1),
                              ("--samples", args.samples, 2)):
@@ -101,6 +103,8 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[str], list[str]
         raise EasyqError(f"--delta-prior-max must be a number in (0, 1e6), got {args.delta_prior_max}")
     if args.workers is not None and args.workers < 0:
         raise EasyqError(f"--workers must be 0 or more, got {args.workers}")
+    if args.experiment == "continuous" and set(methods) - {"information", "volume", "random"}:
+        raise EasyqError("--experiment continuous compares information, volume and random only")
     if args.experiment == "continuous" and not any(s in ("lds", "driver", "tosser") for s in scenes):
         raise EasyqError("--experiment continuous runs on lds, driver and tosser only")
     return scenes, methods, qtypes

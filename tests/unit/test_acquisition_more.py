@@ -185,3 +185,20 @@ def test_top_pairs_are_distinct_and_new(method):
     assert len(set(pairs)) == len(pairs) > 0
     assert all(i < j for i, j in pairs) and not {(0, 1), (2, 3)} & set(pairs)
     assert np.all(np.diff(cv) <= 0)
+
+
+@pytest.mark.parametrize("method", ["disagreement", "max-regret", "thompson"])
+def test_a_session_asks_by_a_planner_method_and_resumes(tmp_path, method):
+    """`easyq run --method M`'s loop: answers are saved, a resumed session asks the same."""
+    from easyq_tui.engine import LoopSession, SessionConfig
+
+    path = tmp_path / "s.json"
+    run = LoopSession.create(SessionConfig(scene="lds", pool_size=30, seed=3, n_samples=40,
+                                           methods=(method,)), path)
+    for _ in range(3):
+        q = run.next_question()
+        assert q.method == method and q.i != q.j
+        run.answer("A", seconds=0.5)
+    upcoming = run.next_question()
+    resumed = LoopSession.open(path).next_question()
+    assert (resumed.i, resumed.j) == (upcoming.i, upcoming.j)
