@@ -296,12 +296,20 @@ METRICS = {
 and About Equal answers out of all questions, median ms per question choosing and in all."""
 
 
+def _order(key: tuple) -> tuple:
+    """Report order: scene, query type, batch variants after the methods, methods as METHODS."""
+    scene, method, qt, variant = key
+    rank = METHODS.index(method) if method in METHODS else len(METHODS)
+    batch = int(variant.split()[1]) if variant else 1
+    return (scene, qt, batch, variant, rank)
+
+
 def analyse(runs: Sequence[dict]) -> dict:
     """Per-condition means (95% CI) and paired differences against information gain (same scene
     and query type, one question per update; batches against it too)."""
     groups = group(runs)
     conditions, diffs = [], []
-    for key, rs in groups.items():
+    for key, rs in sorted(groups.items(), key=lambda kv: _order(kv[0])):
         row = dict(scene=key[0], method=key[1], query_type=key[2], variant=key[3], users=len(rs))
         for name, fn in METRICS.items():
             m, h = mean_ci(np.array([fn(r) for r in rs]))
@@ -417,6 +425,7 @@ def figure(analysis: dict, path: Path) -> Path:
             ax.set_xlabel("question")
             if col == 0:
                 ax.set_ylabel("alignment m")
+            ax.set_ylim(-0.1, 1.0)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=6.5, loc="lower right")
     fig.tight_layout()
