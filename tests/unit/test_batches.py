@@ -114,3 +114,21 @@ def test_batch_rules_keep_their_candidates_distinct():
         assert len(set(pick.tolist())) == 4
     with pytest.raises(ValueError):
         batches.select("greedy", psi, v, 0)
+
+
+def test_the_acquisition_experiment_pairs_with_the_alignment_experiment():
+    """sim_acquisition's one-question runs are `simulate.run_one`'s alignment runs (same user,
+    streams and answers); a batch run updates once per B answers."""
+    from easyq_tui import sim_acquisition as sa
+    from easyq_tui import simulate
+
+    spec = sa.AcqSpec("lds", "information", "weak", user=1, queries=6, pool_size=40)
+    mine = sa.run(spec)
+    ref = simulate.run_one(spec.run_spec())
+    assert mine["alignment"] == ref["alignment"] and mine["pair"] == ref["pair"]
+    batch = sa.run(sa.AcqSpec("lds", "information", "weak", user=1, batch=3, how="dpp",
+                              queries=6, pool_size=40))
+    m = batch["alignment"]
+    assert m[0] == m[1] == batch["prior_alignment"] != m[2] == m[3] == m[4] != m[5]
+    assert len({tuple(p) for p in batch["pair"]}) == 6
+    assert all(0 <= f <= 1 for f in batch["reward_fraction"])
