@@ -16,13 +16,16 @@ the true reward R (1: the learned weights pick the pool's best trajectory; regre
 
     python -m easyq_tui.sim_acquisition --scene lds,driver --users 25 --out docs/results/acquisition
 
-writes acquisition.json (runs and analysis), acquisition.png and acquisition.md. Over 400 lines
+writes summary.json (per-condition means and curves, paired differences), table.md, alignment.png
+and runs.json.gz (every run); runs.jsonl there is the journal a stopped run resumes from (and
+`--analyse-only` reads: the users complete in every condition). Over 400 lines
 for one reason: the runs, their analysis and their report are one experiment, read together.
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import os
 import sys
@@ -347,8 +350,8 @@ def report_markdown(meta: dict, analysis: dict) -> str:
     """The tables: per condition, then paired differences against information gain."""
     lines = [f"Scenes {', '.join(meta['scenes'])}; {meta['users']} users per condition, pool "
              f"N = {meta['pool']}, {meta['queries']} questions, M = {meta['samples']} samples, "
-             f"seed {meta['seed']}; {meta['runs']} runs in {meta['wall_minutes']:.1f} min on "
-             f"{meta['workers']} processes (load average at the end "
+             f"seed {meta['seed']}; {meta['runs']} runs, {meta['run_minutes']:.1f} minutes of "
+             f"wall time summed over the runs (one thread each; load average at the analysis "
              f"{meta['load_average']}); {meta['date']}. Means ± 95% CI half-widths over users.",
              "",
              "| scene | condition | alignment @10 | alignment @30 | regret @10 | regret @30 | "
@@ -474,6 +477,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     meta = dict(format=FORMAT, scenes=scenes, users=len(users), queries=args.queries,
                 pool=args.pool, samples=args.samples, seed=args.seed, runs=len(runs),
                 workers=args.workers, wall_minutes=(time.time() - t0) / 60,
+                run_minutes=sum(sum(r["seconds"]) for r in runs) / 60,
                 load_average=" ".join(f"{x:.2f}" for x in os.getloadavg()),
                 date=time.strftime("%Y-%m-%d", time.gmtime()),
                 command="python -m easyq_tui.sim_acquisition " + " ".join(
@@ -481,11 +485,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     analysis = analyse(runs)
     from easyq_tui.atomic import write_atomic
 
-    write_atomic(out / "acquisition.json", json.dumps(dict(meta=meta, analysis=analysis,
-                                                           runs=runs)).encode())
-    write_atomic(out / "acquisition.md", report_markdown(meta, analysis).encode())
-    figure(analysis, out / "acquisition.png")
-    print(f"wrote {out / 'acquisition.json'}, acquisition.md, acquisition.png")
+    write_atomic(out / "summary.json", json.dumps(dict(meta=meta, analysis=analysis),
+                                                  indent=1).encode())
+    write_atomic(out / "runs.json.gz", gzip.compress(json.dumps(runs).encode(), mtime=0))
+    write_atomic(out / "table.md", report_markdown(meta, analysis).encode())
+    figure(analysis, out / "alignment.png")
+    print(f"wrote summary.json, runs.json.gz, table.md and alignment.png in {out}")
     return 0
 
 
