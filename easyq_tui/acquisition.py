@@ -16,6 +16,13 @@ exponentiated rewards, on blocks of rows over threads (optional progress callbac
 rescores every pair within float32's error of the best in float64, so the answer is the float64
 best pair; `best_pair_reference` is the plain numpy version it is tested against. `warm_up`
 compiles the first question's kernels ahead of time (call it in a background thread).
+
+Planner methods (`PLANNER_METHODS`), which ask the best pool trajectories of two posterior
+samples: `disagreement` (Katz et al. 2019), `max_regret` (Wilde et al. 2020), `thompson` (Tucker
+et al. 2020), over the candidate sample pairs of `planner_candidates`; `best_pair` dispatches
+them to `best_planner_pair`. `top_pairs` lists the best C pairs of any method (a batch's
+candidates). Over 400 lines: one search over a pool's pairs, its kernels' inputs, references and
+the methods it serves belong together.
 """
 
 from __future__ import annotations

@@ -115,8 +115,9 @@ class Question:
         i: pool index of option A.
         j: pool index of option B (i < j).
         psi: (d,) Phi(A) - Phi(B), normalised features.
-        value: the method's objective of the pair (information gain in bits, volume removal, or
-            for random the information gain), without the cost.
+        value: the method's objective of the pair (information gain in bits, volume removal,
+            disagreement or regret of its sample pair; for random and thompson the information
+            gain), without the cost.
         info_gain: expected information of the answer, bits (Eq. 4).
         cost: c(Q) of the pair, bits.
         stop_value: r* = max_Q [IG(Q) - c(Q)] over the unasked pairs (Theorem 3); None when not
