@@ -18,7 +18,8 @@ the true reward R (1: the learned weights pick the pool's best trajectory; regre
 
 writes summary.json (per-condition means and curves, paired differences), table.md, alignment.png
 and runs.json.gz (every run); runs.jsonl there is the journal a stopped run resumes from (and
-`--analyse-only` reads: the users complete in every condition). Over 400 lines
+`--analyse-only` reads: the users complete in every condition), started from runs.json.gz when
+missing, so a bigger experiment in a committed folder keeps its runs. Over 400 lines
 for one reason: the runs, their analysis and their report are one experiment, read together.
 """
 
@@ -202,6 +203,11 @@ def execute(specs: Sequence[AcqSpec], workers: int, journal: Path | None = None)
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     done: dict[tuple, dict] = {}
+    if journal is not None and not journal.exists() and (journal.parent / "runs.json.gz").exists():
+        # a committed result folder: start the journal from its runs (they do not depend on
+        # --users or --scene, so a bigger experiment keeps them)
+        old = json.loads(gzip.decompress((journal.parent / "runs.json.gz").read_bytes()))
+        journal.write_text("".join(json.dumps(r) + "\n" for r in old))
     if journal is not None and journal.exists():
         for line in journal.read_text().splitlines():
             with_settings = json.loads(line)
