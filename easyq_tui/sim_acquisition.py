@@ -3,7 +3,7 @@
 Methods information, volume, disagreement, max-regret, thompson and random, strict and weak, one
 question per update; and batch variants of information gain (B = 5 and 10 answers per update,
 greedy, medoids and DPP: `learner.choose_batch`). Users, pools and random streams come from
-`easyq_tui.simulate` (`stream`, `make_user`, `cached_pool`, `learner_config`), keyed as the
+`easyq_tui.simulate.spec` (`stream`, `make_user`, `cached_pool`, `learner_config`), keyed as the
 alignment experiment's, so user k of a scene has the same true w in every condition and in
 `easyq simulate --experiment alignment`: every comparison is paired.
 
@@ -75,9 +75,9 @@ class AcqSpec:
         return "" if self.batch == 1 else f"batch {self.batch} {self.how}"
 
     def run_spec(self):  # noqa: ANN201 - simulate.RunSpec, imported lazily
-        from easyq_tui import simulate
+        from easyq_tui.simulate import spec
 
-        return simulate.RunSpec(experiment="alignment", scene=self.scene, method=self.method,
+        return spec.RunSpec(experiment="alignment", scene=self.scene, method=self.method,
                                 query_type=self.query_type, user=self.user, seed=self.seed,
                                 queries=self.queries, pool_size=self.pool_size,
                                 pool_seed=self.pool_seed, variant=self.variant,
@@ -109,8 +109,9 @@ def _r(x: float) -> float:
 
 def run(spec: AcqSpec) -> dict:
     """Simulate one run (see the module docstring); returns a JSON-able record."""
-    from easyq_tui import learner, metrics, simulate
+    from easyq_tui import learner, metrics
     from easyq_tui import users as users_mod
+    from easyq_tui.simulate import spec as simulate
 
     rs = spec.run_spec()
     features = simulate.cached_pool(spec.scene, spec.pool_size, spec.pool_seed).features

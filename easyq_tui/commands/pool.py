@@ -11,9 +11,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--scene, --size, --seed, --workers, --json."""
     from easyq_tui import options
 
-    parser.add_argument(
-        "--scene", default="driver", help="lds, driver, tosser or fetch (default driver)"
-    )
+    parser.add_argument("--scene", default="driver", type=options.scene,
+                        help=options.SCENE_HELP + " (default driver)")
     parser.add_argument(
         "--size", type=options.pool, default=1000,
         help=f"number of trajectories N, {options.POOL_MIN}-{options.POOL_MAX} (default 1000)"
@@ -50,6 +49,7 @@ def main(args: argparse.Namespace) -> int:
     rank = psi_rank(pool.features, np.random.default_rng(args.seed))
     record = {
         "scene": scene.name,
+        "locator": scene.locator,
         "size": pool.size,
         "seed": pool.seed,
         "d": scene.d,
@@ -67,8 +67,9 @@ def main(args: argparse.Namespace) -> int:
     console.print(
         f"{scene.name}: {pool.size} trajectories {how} in {seconds:.2f} s -> {pool.cache_path}"
     )
+    width = max(28, *(len(name) for name in scene.feature_names))
     for name, s in zip(scene.feature_names, std, strict=True):
-        console.print(f"  {name:<28} std {s:.3f}")
+        console.print(f"  {name:<{width}} std {s:.3f}")
     console.print(
         f"  psi rank {rank} of d = {scene.d}; {pool.size * (pool.size - 1) // 2} candidate pairs"
     )

@@ -7,8 +7,16 @@ resumes one exactly where it stopped (its configuration comes from the file).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from easyq_tui.vocab import Method, names
+
+if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load time
+    from rich.progress import Progress, TaskID
+
+    from easyq_tui.engine import LoopSession
+    from easyq_tui.scenes import Scene
+    from easyq_tui.viewer import Viewer
 
 HELP = "answer easy questions in the terminal; the robot learns what you want"
 
@@ -30,7 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The session's configuration (new sessions only) and the viewer's address."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", help="lds, driver (default), tosser or fetch")
+    parser.add_argument("--scene", type=options.scene, help=options.SCENE_HELP + " (default driver)")
+    parser.add_argument("--trajectories", metavar="FILE.npz",
+                        help="ask about recorded trajectories (an .npz, or a folder of them; "
+                             "docs/api.md) instead of a scene's pool")
     parser.add_argument("--session", metavar="PATH", help="resume this session file (or start it there)")
     parser.add_argument("--method", choices=METHODS, help="how questions are chosen (default information)")
     kind = parser.add_mutually_exclusive_group()
@@ -68,12 +79,39 @@ def chosen_config(args: argparse.Namespace) -> dict[str, object]:
         "cost_kind": args.cost_kind,
         "pool_size": args.pool,
         "seed": args.seed,
+        "trajectories": recorded_path(args),
     }
     return {name: value for name, value in given.items() if value is not None}
 
 
+def recorded_path(args: argparse.Namespace) -> str | None:
+    """--trajectories as an absolute path (a session resumed elsewhere still finds it)."""
+    from pathlib import Path
+
+    value = getattr(args, "trajectories", None)
+    return None if value is None else str(Path(value).absolute())
+
+
+def recorded_config(given: dict[str, object]) -> None:
+    """A new session over --trajectories: scene "recorded", a pool of all of them.
+
+    Raises:
+        EasyqError: --scene or --pool given too, or a file that does not load (one line).
+    """
+    from easyq_tui import trajectories
+    from easyq_tui.errors import EasyqError
+
+    for name in ("scene", "pool_size"):
+        if name in given:
+            raise EasyqError(f"--trajectories replaces {FLAGS[name]}: the questions are about "
+                             "the file's trajectories")
+    recorded = trajectories.load(str(given["trajectories"]))
+    given.update(scene=trajectories.RECORDED, pool_size=recorded.size)
+
+
 FLAGS = {"scene": "--scene", "methods": "--method", "query_type": "--weak/--strict",
-         "delta": "--delta", "cost": "--cost", "cost_kind": "--cost-kind", "pool_size": "--pool", "seed": "--seed"}
+         "delta": "--delta", "cost": "--cost", "cost_kind": "--cost-kind", "pool_size": "--pool", "seed": "--seed",
+         "trajectories": "--trajectories"}
 
 
 def check_conflicts(path: object, config: object, given: dict[str, object]) -> None:
@@ -86,13 +124,19 @@ def check_conflicts(path: object, config: object, given: dict[str, object]) -> N
 
     for name, value in given.items():
         stored = getattr(config, name)
+        if name == "trajectories" and stored is not None:
+            from pathlib import Path
+
+            from easyq_tui.trajectories import resolve
+
+            stored = str(resolve(stored, Path(str(path))).absolute())
         if name == "delta" and value != "learn" and stored != "learn":
             same = float(value) == float(stored)  # type: ignore[arg-type]
         else:
             same = value == stored
         if not same:
             shown = ",".join(stored) if isinstance(stored, tuple) else stored
-            mine = ",".join(value) if isinstance(value, tuple) else value  # type: ignore[arg-type]
+            mine = ",".join(value) if isinstance(value, tuple) else value
             raise EasyqError(
                 f"{path}: {FLAGS[name]} {mine} conflicts with the session's {name} {shown} "
                 "(a resumed session keeps its own configuration)"
@@ -103,11 +147,11 @@ class PoolProgress:
     """A rich progress bar on stderr, shown only if the pool is really being built."""
 
     def __init__(self) -> None:
-        self._bar = None
-        self._task = None
+        self._bar: Progress | None = None
+        self._task: TaskID | None = None
 
     def __call__(self, done: int, total: int) -> None:
-        if self._bar is None:
+        if self._bar is None or self._task is None:
             from rich.console import Console
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
@@ -124,7 +168,7 @@ class PoolProgress:
             self._bar.stop()
 
 
-def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
+def open_session(args: argparse.Namespace, progress: PoolProgress) -> LoopSession:
     """Resume `--session` if it exists, else create a new session from the flags.
 
     Everything is checked before the pool is built: the flags, the file (and its lock), the
@@ -136,7 +180,8 @@ def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
     from easyq_tui.engine import LoopSession, SessionConfig
 
     def before_pool(config: SessionConfig) -> None:
-        estimate.check(config, force=getattr(args, "force", False))
+        if config.trajectories is None:  # the estimate times a scene's simulations
+            estimate.check(config, force=getattr(args, "force", False))
 
     given = chosen_config(args)
     if args.session is not None and (Path(args.session).exists() or Path(args.session).is_symlink()):
@@ -145,6 +190,8 @@ def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
             before_pool(config)
 
         return LoopSession.open(args.session, progress=progress, before_pool=resumed)
+    if "trajectories" in given:
+        recorded_config(given)
     if "scene" not in given:
         from easyq_tui.scenes import DEFAULT_SCENE
 
@@ -153,12 +200,12 @@ def open_session(args: argparse.Namespace, progress: PoolProgress) -> object:
                               before_pool=before_pool)
 
 
-def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
+def make_viewer(args: argparse.Namespace, scene: Scene) -> Viewer | None:
     """The 3D viewer (unstarted), or None with --no-viewer or when it cannot be loaded."""
     import sys
 
-    if args.no_viewer:
-        return None
+    if args.no_viewer or getattr(scene, "view_unavailable", None):
+        return None  # recorded trajectories without a model: the TUI says why
     try:
         from easyq_tui.viewer import Viewer, host_warning
     except ImportError as exc:
@@ -167,7 +214,7 @@ def make_viewer(args: argparse.Namespace, scene: object) -> object | None:
     warning = host_warning(args.host)
     if warning:
         sys.stderr.write(warning + "\n")
-    return Viewer(scene, host=args.host, port=args.port)  # type: ignore[arg-type]
+    return Viewer(scene, host=args.host, port=args.port)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -180,15 +227,15 @@ def main(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     try:
-        viewer = make_viewer(args, session.scene)  # type: ignore[attr-defined]
+        viewer = make_viewer(args, session.scene)
         code = make_app(session, viewer=viewer).run()
     finally:
-        deleted = session.close()  # type: ignore[attr-defined]
-    n = len(session.records)  # type: ignore[attr-defined]
+        deleted = session.close()
+    n = len(session.records)
     if deleted:
-        print(f"no answers: nothing saved (the new session file {session.path} was removed)")  # type: ignore[attr-defined]
+        print(f"no answers: nothing saved (the new session file {session.path} was removed)")
         return 1 if code is None else int(code)
-    print(f"{n} answer{'s' if n != 1 else ''} saved in {session.path}")  # type: ignore[attr-defined]
-    if not session.finished:  # type: ignore[attr-defined]
-        print(f"resume with: easyq run --session {session.path}")  # type: ignore[attr-defined]
+    print(f"{n} answer{'s' if n != 1 else ''} saved in {session.path}")
+    if not session.finished:
+        print(f"resume with: easyq run --session {session.path}")
     return 1 if code is None else int(code)

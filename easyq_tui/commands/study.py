@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load time
+    from collections.abc import Callable
+
+    from easyq_tui.engine import LoopSession, SessionConfig
 
 HELP = "user study: 15 volume-removal + 15 information-gain questions, blind, with the paper's items"
 
@@ -11,7 +17,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """`--scene S --participant ID [--questions 30] [--session PATH] [--no-viewer] [--port P]`."""
     from easyq_tui import options
 
-    parser.add_argument("--scene", default=None, help="lds, driver, tosser or fetch (default: driver)")
+    parser.add_argument("--scene", default=None, type=options.scene,
+                        help=options.SCENE_HELP + " (default: driver)")
+    parser.add_argument("--trajectories", metavar="FILE.npz", default=None,
+                        help="ask about recorded trajectories (docs/api.md) instead of a scene; "
+                             "the final optimised pair is then skipped")
     parser.add_argument("--participant", metavar="ID", default=None,
                         help="the participant's id (needed for a new study; kept in the session)")
     parser.add_argument("--questions", type=options.positive(options.QUESTIONS_MAX, "a number of questions"),
@@ -38,7 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "longer than 30 s")
 
 
-def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, ANN201
+def open_or_create(args: argparse.Namespace,
+                   progress: Callable[[int, int], None] | None = None) -> LoopSession:
     """The study session the arguments name: resumed when its file exists, new otherwise.
 
     Raises:
@@ -52,8 +63,9 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     from easyq_tui.engine import LoopSession
     from easyq_tui.errors import EasyqError
 
-    def before_pool(config) -> None:  # noqa: ANN001
-        estimate.check(config, force=getattr(args, "force", False))
+    def before_pool(config: SessionConfig) -> None:
+        if config.trajectories is None:  # the estimate times a scene's simulations
+            estimate.check(config, force=getattr(args, "force", False))
 
     path = Path(args.session) if args.session else None
     if path is not None and path.exists():
@@ -70,12 +82,22 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
     if args.participant is None:
         raise EasyqError("a new study needs --participant ID")
     participant = study.check_participant(args.participant)
-    scene = args.scene or scenes.DEFAULT_SCENE
-    if scene not in scenes.names():
-        raise EasyqError(f"unknown scene {scene!r} (choose from {', '.join(scenes.names())})")
+    recorded, pool_size = None, args.pool
+    if getattr(args, "trajectories", None) is not None:
+        from easyq_tui import trajectories
+
+        if args.scene is not None:
+            raise EasyqError("--trajectories replaces --scene: the questions are about the "
+                             "file's trajectories")
+        recorded = str(Path(args.trajectories).absolute())
+        pool_size = trajectories.load(recorded).size
+        scene = trajectories.RECORDED
+    else:
+        scene = scenes.canonical(args.scene or scenes.DEFAULT_SCENE)
     seed = study.participant_seed(participant, scene)
     config = study.study_config(scene, args.questions, np.random.default_rng(seed),
-                                pool_size=args.pool, n_samples=args.samples)
+                                pool_size=pool_size, n_samples=args.samples,
+                                trajectories=recorded)
     if path is None:
         import time
 
@@ -83,7 +105,8 @@ def open_or_create(args: argparse.Namespace, progress=None):  # noqa: ANN001, AN
 
         stamp = time.strftime("%Y%m%d-%H%M%S")
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in participant)
-        path = locations.sessions_dir() / f"study-{scene}-{safe}-{stamp}.json"
+        short = scene if recorded is not None else scenes.load(scene).name  # not a plug-in's path
+        path = locations.sessions_dir() / f"study-{short}-{safe}-{stamp}.json"
     session = LoopSession.create(config, path, progress=progress, before_pool=before_pool)
     study.update_meta(session, participant=participant, seed=seed, questions=args.questions)
     return session
@@ -93,7 +116,7 @@ def main(args: argparse.Namespace) -> int:
     """Create or resume the session, start the viewer, run the study screens."""
     import sys
 
-    from easyq_tui.tui.study import StudyApp
+    from easyq_tui.tui.app import make_study_app
 
     def progress(done: int, total: int) -> None:
         sys.stderr.write(f"\rbuilding the pool: {done}/{total}")
@@ -102,18 +125,19 @@ def main(args: argparse.Namespace) -> int:
 
     session = open_or_create(args, progress)
     viewer = None
-    if not args.no_viewer:
+    if getattr(session.scene, "view_unavailable", None):
+        sys.stderr.write(f"easyq study: no 3D view ({session.scene.view_unavailable})\n")
+    elif not args.no_viewer:
         from easyq_tui.viewer import Viewer
 
-        viewer = Viewer(session.scene, port=args.port)
-        viewer.start()
+        viewer = Viewer(session.scene, port=args.port)  # the app starts and stops it
     try:
-        app = StudyApp(session, viewer=viewer, ranking=not args.no_ranking,
-                       final_evaluations=args.final_budget)
+        app = make_study_app(session, viewer=viewer, ranking=not args.no_ranking,
+                             final_evaluations=args.final_budget)
         app.run()
     finally:
         if viewer is not None:
-            viewer.stop()
+            viewer.stop()  # idempotent: the app stopped it, unless it never ran
         session.close()  # a study's file is kept: it holds the participant from the start
     step = "complete" if session.finished else "saved; resume with --session"
     print(f"study {step}: {session.path}")

@@ -125,7 +125,8 @@ def test_the_acquisition_experiment_pairs_with_the_alignment_experiment():
     spec = sa.AcqSpec("lds", "information", "weak", user=1, queries=6, pool_size=40)
     mine = sa.run(spec)
     ref = simulate.run_one(spec.run_spec())
-    assert mine["alignment"] == ref["alignment"] and mine["pair"] == ref["pair"]
+    assert mine["alignment"] == list(ref.alignment)
+    assert mine["pair"] == [list(p) for p in ref.pair]
     batch = sa.run(sa.AcqSpec("lds", "information", "weak", user=1, batch=3, how="dpp",
                               queries=6, pool_size=40))
     m = batch["alignment"]

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from easyq_tui.viewer.server import TINT_A, TINT_B
+from easyq_tui.viewer.tracks import TINT_A, TINT_B
 
 from .conftest import CHROMIUM, toy_rollout
 
@@ -111,10 +111,8 @@ new Promise((resolve) => {
 
 
 def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, caplog):
-    import msgpack
-    import viser
-
     from .cdp import Browser
+    from .fake_client import PROTOCOL, encode
 
     answers: list[str] = []
     viewer.set_answer_handler(answers.append)
@@ -131,12 +129,12 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         # 1. The address without its key: a refusal that says what to open, no client.
         until(lambda: "needs its key" in (evaluate(browser, "document.body.innerText") or ""))
         assert "needs its key" in evaluate(browser, "document.body.innerText")
-        assert policy.refused >= 1 and viewer.server.get_clients() == {}  # page (+ favicon)
+        assert policy.refused >= 1 and viewer._server.get_clients() == {}  # page (+ favicon)
 
         # 2. The printed URL: the page draws both options and a real click answers.
         navigate(browser, viewer.url)
         assert draws_both(browser.wait_for(draws_both)), "the keyed page did not draw"
-        assert until(lambda: len(viewer.server.get_clients()) == 1)
+        assert until(lambda: len(viewer._server.get_clients()) == 1)
         clicked = evaluate(
             browser,
             "(() => { const b = [...document.querySelectorAll('button')]"
@@ -178,7 +176,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         # 3. A reload without the query string connects with the cookie of step 2.
         navigate(browser, bare)
         assert draws_both(browser.wait_for(draws_both)), "the cookie did not let the page in"
-        assert until(lambda: len(viewer.server.get_clients()) == 1)
+        assert until(lambda: len(viewer._server.get_clients()) == 1)
         refused = policy.refused
 
         # 4. Another page on this machine gets the cookie (same site) but not the websocket,
@@ -191,7 +189,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
             weak=True,
         )
         click = list(
-            msgpack.packb(
+            encode(
                 dict(
                     type="GuiUpdateMessage",
                     uuid=viewer.gui["B"]._impl.uuid,
@@ -202,7 +200,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         for ws_url in (f"ws://127.0.0.1:{viewer.port}/", f"ws://127.0.0.1:{viewer.port}/?key=x"):
             result = evaluate(
                 browser,
-                ATTACK % (json.dumps(ws_url), json.dumps(f"viser-v{viser.__version__}"), click),
+                ATTACK % (json.dumps(ws_url), json.dumps(PROTOCOL), click),
             )
             assert result == "refused", result
         assert policy.refused == refused + 2
@@ -213,7 +211,7 @@ def test_the_printed_url_loads_and_other_pages_are_refused(viewer, toy_model, ca
         ]
         assert len(reasons) == 2 and all(f"Origin '{evil_origin}'" in r for r in reasons), reasons
         time.sleep(0.5)
-        assert answers == ["A"] and viewer.server.get_clients() == {}
+        assert answers == ["A"] and viewer._server.get_clients() == {}
         assert not viewer.gui["B"].disabled  # question 2 is still open
     finally:
         browser.close()
