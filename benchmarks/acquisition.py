@@ -9,6 +9,8 @@ of information gain for B = 5 and 10 under each batch rule. Prints JSON: medians
 single-question method's ratio to information gain's (target <= 2), and the load average.
 
     PYTHONPATH=. python benchmarks/acquisition.py [--repeats 15] [--out benchmarks/results/acquisition.json]
+
+`run(quick)` follows the suites' convention (benchmarks/README.md), for `easyq bench`.
 """
 
 from __future__ import annotations
@@ -50,13 +52,11 @@ def optima_asked(features: np.ndarray, w: np.ndarray) -> list[tuple[int, int]]:
     return [(i, j) for k, i in enumerate(best) for j in best[k + 1:]]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--out", help="also write the JSON here")
-    args = parser.parse_args(argv)
-
+def run(quick: bool = False, repeats: int = 15) -> dict:
+    """The suite (`easyq bench` convention): the JSON-able results; quick: 3 repeats."""
     from easyq_tui import acquisition, learner
+
+    repeats = 3 if quick else repeats
 
     load_before = os.getloadavg()
     features, samples = data()
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         fn()
     times: dict[str, list[float]] = {k: [] for k in cases}
     cpu: dict[str, list[float]] = {k: [] for k in cases}
-    for _ in range(args.repeats):
+    for _ in range(repeats):
         for name, fn in cases.items():
             t, c = time.perf_counter(), time.process_time()
             fn()
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     out = dict(
         suite="acquisition",
         setup=dict(n=len(features), pairs=len(features) * (len(features) - 1) // 2,
-                   d=features.shape[1], m=len(w), answers=30, repeats=args.repeats,
+                   d=features.shape[1], m=len(w), answers=30, repeats=repeats,
                    fallback_asked_pairs=len(fallback),
                    threads=acquisition.search_threads()),
         median_ms=med, median_cpu_ms=med_cpu, ratio_to_information=ratios,
@@ -111,7 +111,16 @@ def main(argv: list[str] | None = None) -> int:
         load_average_after=[round(x, 2) for x in os.getloadavg()],
         date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     )
-    text = json.dumps(out, indent=2)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--quick", action="store_true", help="3 repeats")
+    parser.add_argument("--out", help="also write the JSON here")
+    args = parser.parse_args(argv)
+    text = json.dumps(run(args.quick, args.repeats), indent=2)
     print(text)
     if args.out:
         with open(args.out, "w") as fh:
