@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from easyq_tui.vocab import Method, names
+
 if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load time
     from rich.progress import Progress, TaskID
 
@@ -18,7 +20,7 @@ if TYPE_CHECKING:  # types only: a command module imports nothing heavy at load 
 
 HELP = "answer easy questions in the terminal; the robot learns what you want"
 
-METHODS = ("information", "volume", "random")
+METHODS = names(Method)
 
 
 def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:

@@ -148,6 +148,8 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[Method], list[Q
         raise EasyqError(f"--delta-prior-max must be a number in (0, 1e6), got {args.delta_prior_max}")
     if args.workers is not None and args.workers < 0:
         raise EasyqError(f"--workers must be 0 or more, got {args.workers}")
+    if args.experiment == "continuous" and set(methods) - {"information", "volume", "random"}:
+        raise EasyqError("--experiment continuous compares information, volume and random only")
     only = SCENES_OF.get(args.experiment)
     if only is not None and not any(s in only for s in scenes):
         raise EasyqError(f"--experiment {args.experiment} runs on {_and(only)} only")
