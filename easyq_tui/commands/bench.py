@@ -12,9 +12,9 @@ from pathlib import Path
 from types import ModuleType
 
 HELP = ("measure the speed of the learning core, pools, viewer, app, simulate scaling, the "
-        "session file's save and best-of-K search (medians, ratios, targets; needs a source "
+        "session file's save, best-of-K search and the acquisition methods (medians, ratios, targets; needs a source "
         "checkout)")
-SUITES = ("core", "pools", "viewer", "app", "simulate", "sessions", "k_way")
+SUITES = ("core", "pools", "viewer", "app", "simulate", "sessions", "k_way", "acquisition")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -20,9 +20,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The experiment grid, the scale and the backend."""
     from easyq_tui import options
 
-    parser.add_argument("--experiment", default=Experiment.ALIGNMENT.value, choices=names(Experiment),
+    parser.add_argument("--experiment", default=Experiment.ALIGNMENT.value,
+                        choices=(*names(Experiment), ACQUISITION),
                         help="alignment (H1/H2, default), stopping (H3), about-equal, unknown-delta, "
-                             "continuous, pool-size (does a bigger pool learn faster?)")
+                             "continuous, pool-size (does a bigger pool learn faster?), acquisition "
+                             "(every method and batch rule, strict and weak: its own fixed grid)")
     parser.add_argument("--scene", default="all",
                         help="a scene (a name, my_scene.py, package.module:Class), a comma list, "
                              "or 'all' (the built-in ones)")
@@ -57,6 +59,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", default=None, metavar="FILE",
                         help="the results.json, partial.json or .json.gz of an earlier run with "
                              "the same settings: keep its runs, run only the missing ones")
+
+
+def _acquisition(args: argparse.Namespace) -> int:
+    """`--experiment acquisition`: the comparison's driver, with this command's scale flags."""
+    import os
+
+    from easyq_tui import sim_acquisition
+    from easyq_tui.errors import EasyqError
+
+    if args.trajectories or args.resume or args.scheduler or args.json:
+        raise EasyqError("--experiment acquisition takes --scene, --users, --queries, --pool, "
+                         "--samples, --seed, --workers and --out (it resumes from --out itself)")
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    return sim_acquisition.main(["--scene", args.scene, "--users", str(args.users),
+                                 "--queries", str(args.queries), "--pool", str(args.pool),
+                                 "--samples", str(args.samples), "--seed", str(args.seed),
+                                 "--workers", str(workers), "--out", str(args.out)])
 
 
 def _names(text: str, valid: tuple[str, ...], what: str) -> list[str]:
@@ -156,9 +175,16 @@ def _validate(args: argparse.Namespace) -> tuple[list[str], list[Method], list[Q
     return scenes, methods, qtypes
 
 
+ACQUISITION = "acquisition"
+"""The acquisition-function comparison (`easyq_tui.sim_acquisition`, its own grid and files)."""
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the experiment, write JSON, figures and the table; exit 130 after saving on Ctrl-C."""
     import signal
+
+    if args.experiment == ACQUISITION:
+        return _acquisition(args)
 
     # Restore the caller's handlers: a process that calls main() in-process (the tests) must
     # not be left ignoring Ctrl-C, or every child it starts would inherit that.
