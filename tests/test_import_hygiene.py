@@ -5,15 +5,22 @@ from __future__ import annotations
 import importlib.util
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import pytest
 
-CORE = [
-    "easyq_tui.choice_model", "easyq_tui.posterior", "easyq_tui.acquisition",
-    "easyq_tui.stopping", "easyq_tui.metrics", "easyq_tui.scenes", "easyq_tui.pool",
-    "easyq_tui.session", "easyq_tui.engine", "easyq_tui.users", "easyq_tui.simulate",
-    "easyq_tui.trajectories", "easyq_tui.api",
-]
+def _core() -> list[str]:
+    """The source modules of pyproject's "does not import the UI" contract (one list, not two)."""
+    doc = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+    for contract in doc["tool"]["importlinter"]["contracts"]:
+        if "textual" in contract.get("forbidden_modules", ()) and \
+                "viser" in contract["forbidden_modules"]:
+            return list(contract["source_modules"])
+    raise AssertionError("pyproject.toml has no contract forbidding textual and viser")
+
+
+CORE = _core()
 
 
 @pytest.mark.parametrize("module", CORE)
