@@ -26,14 +26,23 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from easyq_tui import engine, learner, trajectories
 from easyq_tui import session as store
 from easyq_tui.errors import EasyqError
-from easyq_tui.vocab import DEFAULT_COST, DEFAULT_SAMPLES, Answer
+from easyq_tui.vocab import (
+    DEFAULT_COST,
+    DEFAULT_SAMPLES,
+    Answer,
+    AnswerWord,
+    CostKind,
+    Delta,
+    Method,
+    QueryType,
+)
 
 __all__ = ["Learner", "Question", "load_trajectories"]
 
@@ -115,10 +124,13 @@ class Learner:
         else:
             recorded = trajectories.from_arrays(features, feature_names, feature_std)
         source = str(recorded.path.absolute()) if recorded.sha256 else _UNSAVED
+        # SessionConfig parses the spellings itself and words a bad one as one line
         config = engine.SessionConfig(
-            scene=trajectories.RECORDED, trajectories=source, methods=(str(method),),
-            query_type=str(query_type), delta=delta, cost=cost, cost_kind=str(cost_kind),
-            pool_size=recorded.size, seed=seed, n_samples=n_samples)
+            scene=trajectories.RECORDED, trajectories=source,
+            methods=cast("tuple[Method, ...]", (str(method),)),
+            query_type=cast(QueryType, str(query_type)), delta=cast(Delta, delta), cost=cost,
+            cost_kind=cast(CostKind, str(cost_kind)), pool_size=recorded.size, seed=seed,
+            n_samples=n_samples)
         self._rng = engine._session_rng(seed) if rng is None else rng
         start = store.RngState.of(self._rng.bit_generator.state)
         prior = engine._prior(recorded.d, self._rng, config, config.methods[0])
@@ -240,7 +252,8 @@ class Learner:
         self._record.queries.append(store.QueryRecord(
             number=current.number, learner=name, method=name, pair=(current.a, current.b),
             features_a=fa.tolist(), features_b=fb.tolist(), weak=current.weak,
-            info_gain=current.info_gain, value=current.value, probs=current.probs,
+            info_gain=current.info_gain, value=current.value,
+            probs=cast("dict[AnswerWord, float]", current.probs),
             cost=current.cost, stop_value=current.stop_value, answer=Answer.from_word(word),
             seconds=round(float(seconds), 3), timestamp=store.now(),
             posterior=engine._to_record(samples),

@@ -60,7 +60,8 @@ def greedy(values: np.ndarray, size: int) -> np.ndarray:
 def _distances(psi: np.ndarray) -> np.ndarray:
     x = np.asarray(psi, dtype=float)
     sq = (x * x).sum(axis=1)
-    return np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2 * x @ x.T, 0.0))
+    out: np.ndarray = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2 * x @ x.T, 0.0))
+    return out
 
 
 def medoids(psi: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:

@@ -101,7 +101,8 @@ def _information(rewards: np.ndarray, beta: float | np.ndarray) -> np.ndarray:
     pbar = p.mean(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         robot = -np.where(pbar > 0, pbar * np.log(pbar), 0.0).sum(axis=-1)
-    return np.clip((robot - human) / LN2, 0.0, np.log2(rewards.shape[-1]))
+    out: np.ndarray = np.clip((robot - human) / LN2, 0.0, np.log2(rewards.shape[-1]))
+    return out
 
 
 def information_gain(features: np.ndarray, subsets: np.ndarray, samples: np.ndarray,
@@ -176,7 +177,8 @@ def best_subset(features: np.ndarray, samples: np.ndarray, k: int,
     return key, value
 
 
-def _best_member(r: np.ndarray, current: list[int], slot: int | None, asked: set, k: int,
+def _best_member(r: np.ndarray, current: list[int], slot: int | None,
+                 asked: set[tuple[int, ...]], k: int,
                  beta: float | np.ndarray) -> tuple[int, float]:
     """The pool index that, put in `slot` (or appended), maximises the information gain.
 

@@ -100,7 +100,8 @@ class Trajectories:
     @property
     def features(self) -> np.ndarray:
         """(N, d) normalised features: raw / feature_std."""
-        return self.raw_features / self.feature_std
+        out: np.ndarray = self.raw_features / self.feature_std
+        return out
 
     def pool(self, seed: int = 0) -> Pool:
         """The pool the engine asks from: controls (N, 1) are the trajectory indices."""
@@ -155,7 +156,8 @@ class RecordedScene:
 
     def raw_from_normalised(self, features: np.ndarray) -> np.ndarray:
         """(..., d) normalised features -> raw ones."""
-        return np.asarray(features, dtype=np.float64) * self.feature_std
+        out: np.ndarray = np.asarray(features, dtype=np.float64) * self.feature_std
+        return out
 
     def features(self, controls: np.ndarray) -> np.ndarray:
         """(n, 1) trajectory indices -> (n, d) normalised features."""
@@ -176,7 +178,7 @@ class RecordedScene:
             u: (1,) the trajectory's index (its pool control row).
             fps: ignored: the frames are the file's, at its own rate.
         """
-        import mujoco  # type: ignore[import-untyped]
+        import mujoco
 
         qpos = self.trajectories.qpos
         if qpos is None:

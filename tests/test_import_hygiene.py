@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+
 def _core() -> list[str]:
     """The source modules of pyproject's "does not import the UI" contract (one list, not two)."""
     doc = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())

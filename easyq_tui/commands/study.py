@@ -125,8 +125,9 @@ def main(args: argparse.Namespace) -> int:
 
     session = open_or_create(args, progress)
     viewer = None
-    if getattr(session.scene, "view_unavailable", None):
-        sys.stderr.write(f"easyq study: no 3D view ({session.scene.view_unavailable})\n")
+    unavailable = getattr(session.scene, "view_unavailable", None)  # recorded, no model
+    if unavailable:
+        sys.stderr.write(f"easyq study: no 3D view ({unavailable})\n")
     elif not args.no_viewer:
         from easyq_tui.viewer import Viewer
 

@@ -19,10 +19,14 @@ if TYPE_CHECKING:
     from easyq_tui.posterior import Samples
     from easyq_tui.rollout import Rollout
     from easyq_tui.session import QueryRecord
+    from easyq_tui.vocab import AnswerWord, Method
 
 
 class SceneView(Protocol):
     """The scene as the screens use it: names and units of the features, and rollouts."""
+
+    @property
+    def name(self) -> str: ...
 
     @property
     def feature_names(self) -> tuple[str, ...]: ...
@@ -69,7 +73,7 @@ class SessionView(Protocol):
     def records(self) -> Sequence[QueryRecord]: ...
 
     @property
-    def samples(self) -> Mapping[str, Samples]: ...
+    def samples(self) -> Mapping[Method, Samples]: ...
 
     @property
     def finished(self) -> bool: ...
@@ -111,7 +115,7 @@ class ViewerFacade(Protocol):
 
     def show_pair(self, a: Rollout, b: Rollout, *, title: str, weak: bool,
                   features: tuple[np.ndarray, np.ndarray] | None = None,
-                  probs: dict[str, float] | None = None) -> None: ...
+                  probs: Mapping[AnswerWord, float] | None = None) -> None: ...
 
     def show_single(self, r: Rollout, *, title: str) -> None: ...
 
