@@ -29,21 +29,12 @@ TARGET_RATIO = 2.0
 
 
 def data(n: int = 1000, d: int = 4, m: int = 100, n_answers: int = 30, seed: int = 0):
-    """Pool features (N, d) and posterior samples (M, d) after n_answers weak answers."""
-    from easyq_tui.choice_model import log_probs_weak
-    from easyq_tui.posterior import SamplerConfig, sample_posterior
+    """Pool features (N, d) and posterior samples (M, d) after n_answers weak answers: the core
+    suite's problem (`benchmarks.core._data`), so the two suites time the same search."""
+    from benchmarks.core import _data
 
-    rng = np.random.default_rng(seed)
-    features = rng.standard_normal((n, d))
-    true_w = rng.standard_normal(d)
-    true_w /= np.linalg.norm(true_w)
-    pairs = rng.choice(n, size=(n_answers, 2))
-    psi = features[pairs[:, 0]] - features[pairs[:, 1]]
-    p = np.exp(log_probs_weak(psi @ true_w, 1.0))
-    answers = np.array([rng.choice(3, p=row / row.sum()) for row in p])
-    samples = sample_posterior(psi, answers, np.ones(n_answers, bool), rng,
-                               config=SamplerConfig(n_samples=m))
-    return features, samples
+    problem = _data(n, d, m, n_answers, seed)
+    return problem["features"], problem["samples"]
 
 
 def optima_asked(features: np.ndarray, w: np.ndarray) -> list[tuple[int, int]]:
