@@ -2,7 +2,9 @@
 
 Every kernel here has a plain numpy reference in the calling module, and tests check they agree
 (tests/unit/test_best_pair.py, test_posterior.py). `cache=True` keeps the compiled code on disk,
-so the compile cost (see `easyq bench --suite core`) is paid once per machine.
+so the compile cost (see `easyq bench --suite core`) is paid once per machine. Over 400 lines for
+one reason: the sampler's and the pair search's kernels share the float32 helpers defined here
+(bit intrinsics, the log and softplus fits), and their accuracy arguments are read together.
 """
 
 from __future__ import annotations

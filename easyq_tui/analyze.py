@@ -9,7 +9,9 @@ Per scene:
   the neutral 4, one-sample t-test (H5).
 
 `load_participant` reads one session file (JSON only, no pool is built); `analyse` turns
-participants into `SceneResult`s; `format_table` and `write_charts` present them.
+participants into `SceneResult`s; `format_table` and `write_charts` present them. Over 400 lines
+for one reason: the reading, the three tests and their presentation are one analysis, checked
+against the paper's Fig. 6 together.
 """
 
 from __future__ import annotations
