@@ -10,8 +10,8 @@ Per scene:
 
 `load_participant` reads one session file (JSON only, no pool is built); `analyse` turns
 participants into `SceneResult`s; `format_table` and `write_charts` present them. Over 400 lines
-for one reason: the reading, the three tests and their presentation are one analysis, checked
-against the paper's Fig. 6 together.
+for one reason: the reading, the three tests and their presentation are one analysis (the
+paper's Fig. 6), read together.
 """
 
 from __future__ import annotations
