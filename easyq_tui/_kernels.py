@@ -86,19 +86,19 @@ def _log_density(th, psi, answers, weak, layout, fixed, bounds, sets, set_sizes)
         else:
             total += log_e - _softplus(dk - x) - _softplus(dk + x)
     for t in range(set_sizes.shape[0]):
+        # -log(1 + sum_k e^{x_k}) as a running logsumexp over {0, x_1, ...}: one pass
         top = 0.0
+        acc = 1.0
         for k in range(set_sizes[t]):
             x = 0.0
             for i in range(d):
                 x += sets[t, k, i] * th[i]
-            if x * beta > top:
-                top = x * beta
-        acc = math.exp(-top)
-        for k in range(set_sizes[t]):
-            x = 0.0
-            for i in range(d):
-                x += sets[t, k, i] * th[i]
-            acc += math.exp(x * beta - top)
+            x *= beta
+            if x > top:
+                acc = acc * math.exp(top - x) + 1.0
+                top = x
+            else:
+                acc += math.exp(x - top)
         total -= top + math.log(acc)
     return total
 

@@ -159,13 +159,18 @@ def best_subset(features: np.ndarray, samples: np.ndarray, k: int,
     pairs = [s for s in asked if len(s) == 2] if k == 2 else []
     i, j, _ = acquisition.best_pair(f, w, 0.0, method="information", exclude=pairs, beta=beta)
     current = [i, j]
+    # e^(beta R - c) once per search: every step below scores the pool from it
+    shifted = r * np.asarray(beta, dtype=float)
+    shifted -= shifted.max(axis=0)
+    a = np.exp(shifted)
+    a_shifted = a * shifted
     while len(current) < k:
-        current.append(_best_member(r, current, None, asked, k, beta)[0])
+        current.append(_best_member(r, a, a_shifted, current, None, asked, k, beta)[0])
     value = float(_information(r[current].T[None], beta)[0])
     for _ in range(max_sweeps):
         changed = False
         for slot in range(k):
-            cand, v = _best_member(r, current, slot, asked, k, beta)
+            cand, v = _best_member(r, a, a_shifted, current, slot, asked, k, beta)
             if v > value + 1e-12 and cand != current[slot]:
                 current[slot], changed = cand, True
                 value = float(_information(r[current].T[None], beta)[0])
@@ -177,19 +182,17 @@ def best_subset(features: np.ndarray, samples: np.ndarray, k: int,
     return key, value
 
 
-def _best_member(r: np.ndarray, current: list[int], slot: int | None,
-                 asked: set[tuple[int, ...]], k: int,
+def _best_member(r: np.ndarray, a: np.ndarray, a_shifted: np.ndarray, current: list[int],
+                 slot: int | None, asked: set[tuple[int, ...]], k: int,
                  beta: float | np.ndarray) -> tuple[int, float]:
     """The pool index that, put in `slot` (or appended), maximises the information gain.
 
-    With a = e^(beta R - c) and S the sum of a over the options, log p_k = beta R_k - c - log S,
+    With a = e^(beta R - c) ((N, M), with `a_shifted` = a (beta R - c)) and S the sum of a over
+    the options, log p_k = beta R_k - c - log S,
     so the person's entropy is log S - sum_k a_k (beta R_k - c) / S: every candidate is scored
     from running sums over the other options, without forming the (N, M, K) softmax.
     """
     others = [c for s, c in enumerate(current) if s != slot]
-    br = r * np.asarray(beta, dtype=float)
-    shifted = br - br.max(axis=0)
-    a = np.exp(shifted)
     s = a[others].sum(axis=0) + a
     if not np.all(s > 0):  # exp underflow (rewards hundreds apart): the plain formula
         n = r.shape[0]
@@ -199,7 +202,7 @@ def _best_member(r: np.ndarray, current: list[int], slot: int | None,
         values = _information(rewards, beta)
     else:
         inv = 1.0 / s
-        human = (np.log(s) - ((a * shifted)[others].sum(axis=0) + a * shifted) * inv).mean(axis=1)
+        human = (np.log(s) - (a_shifted[others].sum(axis=0) + a_shifted) * inv).mean(axis=1)
         pbar = [(a * inv).mean(axis=1)] + [(a[o] * inv).mean(axis=1) for o in others]
         with np.errstate(divide="ignore", invalid="ignore"):
             robot = -sum(np.where(p > 0, p * np.log(p), 0.0) for p in pbar)
