@@ -182,6 +182,8 @@ def run(quick: bool = False) -> dict[str, Any]:
 
 TERMINAL_SIZE = (100, 30)
 TERMINAL_ANSWERS = 30
+LARGE_POOL, LARGE_ANSWERS, LARGE_READ_S, LARGE_TARGET_MS = 4000, 15, 4.0, 400.0
+"""The large-pool run: N, timed answers, reading seconds before each key, target (ms)."""
 TMUX_KEYS = ("1", "2", "=")
 POLL_S = 0.005
 """Seconds between two `capture-pane` polls (each poll is one short tmux client process)."""
@@ -282,7 +284,8 @@ def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:
     load_before = load_average()
     names = ("EASYQ_CACHE_DIR", "PYTHONPATH", "MUJOCO_GL")
     env = {n: os.environ[n] for n in names if n in os.environ}
-    flags = ["--scene", DEFAULT_SCENE, "--pool", "1000", "--seed", "0", "--weak"]
+    base_flags = ["--scene", DEFAULT_SCENE, "--seed", "0", "--weak"]
+    flags = [*base_flags, "--pool", "1000"]
     out: dict[str, Any] = {"scene": DEFAULT_SCENE, "pool": 1000, "query_type": "weak",
                            "viewer": True, "terminal": f"tmux {TERMINAL_SIZE[0]}x{TERMINAL_SIZE[1]}",
                            "poll_interval_ms": POLL_S * 1e3, "answers_timed": answers}
@@ -303,6 +306,15 @@ def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:
         out["installed_no_lookahead"] = stats_ms(_terminal_session(folder, answers, argv,
                                                                    run_env))
         out["lookahead_ratio"] = ratio(out["installed"], out["installed_no_lookahead"])
+        # N = 4000 (8 million pairs, ~1 s per weak search): the lookahead's ~3 searches need a
+        # few seconds of reading, which a person comparing two motions takes anyway.
+        load_pool(DEFAULT_SCENE, LARGE_POOL, 0)
+        large = [easyq, "run", *base_flags, "--pool", str(LARGE_POOL), "--port", str(_free_port()),
+                 "--session", str(folder / "large.json")]
+        out["installed_pool_4000"] = {
+            "pool": LARGE_POOL, "reading_s": LARGE_READ_S, "target_ms": LARGE_TARGET_MS,
+            **stats_ms(_terminal_session(folder, LARGE_ANSWERS, large, run_env,
+                                         read_s=LARGE_READ_S))}
         timings = folder / "timings.json"
         # The instrumented child imports this module from the checkout the bench runs from.
         checkout = str(Path(__file__).resolve().parents[1])
