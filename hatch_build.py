@@ -4,7 +4,8 @@ numba compiles `best_pair`'s kernels and the posterior sampler on their first ca
 2-core machine, which a fresh install would otherwise pay before its first question (issue 19).
 This hook calls `acquisition.warm_up()` once at install time, in a child process of the build
 environment, so numba's on-disk cache (`easyq_tui/__pycache__`, or NUMBA_CACHE_DIR if set) holds
-them when `easyq run` starts. The cache is numba's own: it is used only for the same source
+them when `easyq run` starts, and compiles the search kernels ahead of time (`easyq_tui/_aot.py`:
+a process's first search without loading numba's JIT, ~1.8 s even from its cache). The cache is numba's own: it is used only for the same source
 file, numba version and CPU, and recompiled otherwise, so this can make a first question faster
 but never different. A wheel (not editable) would carry the cache of its build folder, which
 numba does not look at: only editable installs compile here. EASYQ_NO_PRECOMPILE=1 skips it.
@@ -28,7 +29,8 @@ class PrecompileKernels(BuildHookInterface):  # type: ignore[type-arg]
         if version != "editable" or os.environ.get("EASYQ_NO_PRECOMPILE"):
             return
         env = {**os.environ, "PYTHONPATH": self.root}
-        code = "from easyq_tui import acquisition; acquisition.warm_up()"
+        code = ("from easyq_tui import _aot, acquisition; acquisition.warm_up(); "
+                "_aot.build()")
         start = time.perf_counter()
         try:
             subprocess.run([sys.executable, "-c", code], cwd=self.root, env=env, check=True,

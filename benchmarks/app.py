@@ -175,6 +175,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "target_met": ui["median_ms"] <= TARGET_MS,
         # The headless numbers above miss the terminal; this is what a person sees.
         "real_terminal": None if quick else terminal_latency(),
+        "first_question": None if quick else first_question(),
     }
 
 
@@ -184,6 +185,8 @@ TERMINAL_SIZE = (100, 30)
 TERMINAL_ANSWERS = 30
 LARGE_POOL, LARGE_ANSWERS, LARGE_READ_S, LARGE_TARGET_MS = 4000, 15, 4.0, 400.0
 """The large-pool run: N, timed answers, reading seconds before each key, target (ms)."""
+FIRST_QUESTION_TARGET_S = 3.0
+"""A fresh install's first question on screen, from the command's start (issue 19)."""
 TMUX_KEYS = ("1", "2", "=")
 POLL_S = 0.005
 """Seconds between two `capture-pane` polls (each poll is one short tmux client process)."""
@@ -252,6 +255,57 @@ def _terminal_session(folder: Path, answers: int, argv: list[str], env: dict[str
         return latencies
     finally:
         tmux.close()
+
+
+def _first_question_s(folder: Path, argv: list[str], env: dict[str, str]) -> float:
+    """Seconds from starting `argv` in tmux to its first question on the screen."""
+    import shlex
+
+    tmux = _Tmux(folder)
+    settings = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
+    t0 = time.perf_counter()
+    tmux("-f", "/dev/null", "new-session", "-d", "-s", "bench", "-x", str(TERMINAL_SIZE[0]),
+         "-y", str(TERMINAL_SIZE[1]), f"env {settings} " + shlex.join(argv) + "; sleep 30")
+    try:
+        return tmux.wait_for("Question 1 —", timeout=900) - t0
+    finally:
+        tmux.close()
+
+
+def first_question(runs: int = 3) -> dict[str, Any]:
+    """Start to first question on screen: the installed `easyq run` in tmux (Driver, pool 1000,
+    weak, viewer on), with numba's cache as the install left it (an editable install compiles
+    the kernels: hatch_build.py) and with an empty NUMBA_CACHE_DIR (nothing compiled: what a
+    fresh install had before). Runs alternate; medians in seconds."""
+    import os
+    import shutil
+
+    from easyq_tui.pool import load_pool
+    from easyq_tui.scenes import DEFAULT_SCENE
+
+    easyq = shutil.which("easyq")
+    if easyq is None or shutil.which("tmux") is None:
+        return {"skipped": "needs the installed easyq command and tmux"}
+    load_pool(DEFAULT_SCENE, 1000, 0)
+    names = ("EASYQ_CACHE_DIR", "PYTHONPATH", "MUJOCO_GL", "NUMBA_CACHE_DIR")
+    env = {n: os.environ[n] for n in names if n in os.environ}
+    times: dict[str, list[float]] = {"installed_cache": [], "empty_numba_cache": []}
+    load_before = load_average()
+    for k in range(runs):
+        for kind in times:
+            with tempfile.TemporaryDirectory(prefix="easyq-bench-first-") as name:
+                run_env = {**env, "EASYQ_SESSIONS_DIR": name}
+                if kind == "empty_numba_cache":
+                    run_env["NUMBA_CACHE_DIR"] = name
+                argv = [easyq, "run", "--scene", DEFAULT_SCENE, "--pool", "1000", "--seed",
+                        str(k), "--weak", "--port", str(_free_port()),
+                        "--session", str(Path(name) / "first.json")]
+                times[kind].append(_first_question_s(Path(name), argv, run_env))
+    return {**{k: {"median_s": float(np.median(v)), "all_s": [round(x, 2) for x in v]}
+               for k, v in times.items()},
+            "target_s": FIRST_QUESTION_TARGET_S,
+            "target_met": float(np.median(times["installed_cache"])) <= FIRST_QUESTION_TARGET_S,
+            "load_average_before": load_before, "load_average_after": load_average()}
 
 
 def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:

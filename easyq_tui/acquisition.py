@@ -332,14 +332,14 @@ def search_threads() -> int:
 
 
 def _run_blocks(fn: Callable[[np.ndarray], Any], blocks: list[tuple[np.ndarray, int]],
-                progress: Progress | None) -> list[Any]:
-    """fn(rows) of every block, on the calling thread and search_threads() - 1 helpers (the
-    kernels release the GIL); blocks are handed out one at a time, so a thread that a busy
-    machine slows down does less of the work. progress(done, total) in pairs is called on the
-    calling thread after each of its blocks and at the end."""
+                progress: Progress | None, threads: int | None = None) -> list[Any]:
+    """fn(rows) of every block, on the calling thread and `threads` (default search_threads())
+    - 1 helpers (the JIT kernels release the GIL); blocks are handed out one at a time, so a
+    thread that a busy machine slows down does less of the work. progress(done, total) in
+    pairs is called on the calling thread after each of its blocks and at the end."""
     total = sum(w for _, w in blocks)
     results: list[Any] = [None] * len(blocks)
-    nthreads = min(search_threads(), len(blocks))
+    nthreads = min(search_threads() if threads is None else threads, len(blocks))
     if nthreads <= 1:
         done = 0
         for b, (rows, weight) in enumerate(blocks):
@@ -481,7 +481,6 @@ def best_pair(
         if progress is not None:
             progress(n * (n - 1) // 2, n * (n - 1) // 2)
         return pair
-    from easyq_tui import _kernels
 
     m = w.shape[0]
     weak = not _is_strict(delta)
@@ -500,23 +499,24 @@ def best_pair(
     mode, eps, cost_vec = _cost_args(cost, f)
     volume = method == "volume"
 
-    def make_kernel(ft: type) -> tuple[Callable[..., int], np.ndarray, np.ndarray]:
+    def make_kernel(ft: type) -> tuple[Callable[..., int], np.ndarray, np.ndarray, int]:
         ar, cst, c = kernel_inputs(r, dl if weak else None, ft)
         vals = np.full(n, -np.inf)
         js = np.full(n, -1, dtype=np.int64)
         chunk = 120 if ft is np.float32 else 1000  # q >= 1/2: 2^-chunk stays normal
+        rows_fn, threads = row_kernel(weak, ft)
 
         def kernel(rows: np.ndarray, thresh: float, cand: tuple[np.ndarray, ...]) -> int:
             if weak:
-                return int(_kernels.weak_rows(ar, cst, c, volume, mode, eps, f, cost_vec, ptr,
-                                              idx, rows, thresh, vals, js, *cand))
-            return int(_kernels.strict_rows(ar, c, chunk, volume, mode, eps, f, cost_vec, ptr,
-                                            idx, rows, thresh, vals, js, *cand))
-        return kernel, vals, js
+                return int(rows_fn(ar, cst, c, volume, mode, eps, f, cost_vec, ptr, idx, rows,
+                                   thresh, vals, js, *cand))
+            return int(rows_fn(ar, c, chunk, volume, mode, eps, f, cost_vec, ptr, idx, rows,
+                               thresh, vals, js, *cand))
+        return kernel, vals, js, threads
 
-    kernel, out_val, out_j = make_kernel(ftype)
+    kernel, out_val, out_j, threads = make_kernel(ftype)
     none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n), progress)
+    _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n), progress, threads)
     # Every pair whose kernel value is within 2 tol of the best (the true best among them) is
     # rescored in float64: listed (their rows scored again) and rescored with the numpy
     # objective when they are few; when many rows hold them (near-ties by the thousand, as
@@ -526,14 +526,14 @@ def best_pair(
         thresh = _volume_threshold(float(out_val.max()), ar_samples(m))
     rows = np.flatnonzero(out_val >= thresh)
     if ftype is np.float32 and int((n - 1 - rows).sum()) <= RESCORE_PAIRS:
-        ci, cj = _candidates(kernel, n, rows, thresh)
+        ci, cj = _candidates(kernel, n, rows, thresh, threads)
         if len(ci) <= RESCORE_PAIRS // 10:
             vals = _scores(method, f[ci] - f[cj], w, delta, beta, cost)
             k = int(np.argmax(vals))  # candidates are in row-major order: ties go to the first
             return int(ci[k]), int(cj[k]), float(vals[k])
     if ftype is np.float32:
-        kernel, out_val, out_j = make_kernel(np.float64)
-        _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n, rows), None)
+        kernel, out_val, out_j, threads = make_kernel(np.float64)
+        _run_blocks(lambda rows: kernel(rows, np.inf, none), _blocks(n, rows), None, threads)
     i = int(rows[np.argmax(out_val[rows])])
     j = int(out_j[i])
     return i, j, float(_scores(method, (f[i] - f[j])[None, :], w, delta, beta, cost)[0])
@@ -561,7 +561,7 @@ def _volume_threshold(best: float, m_padded: int) -> float:
 
 
 def _candidates(kernel: Callable[..., int], n: int, rows: np.ndarray,
-                thresh: float) -> tuple[np.ndarray, np.ndarray]:
+                thresh: float, threads: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(i, j) of the pairs in `rows` with kernel value >= thresh, in row-major order."""
 
     def collect(block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -573,7 +573,7 @@ def _candidates(kernel: Callable[..., int], n: int, rows: np.ndarray,
                 return cand[0][:found], cand[1][:found]
             cap = found
 
-    parts = _run_blocks(collect, _blocks(n, rows), None)
+    parts = _run_blocks(collect, _blocks(n, rows), None, threads)
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
@@ -590,13 +590,44 @@ def _scores(method: str, psi: np.ndarray, w: np.ndarray, delta: float | np.ndarr
     return out
 
 
+_JIT_LOADING: set[bool] = set()
+
+
+def row_kernel(weak: bool, ftype: type) -> tuple[Callable[..., int], int | None]:
+    """`best_pair`'s row kernel and its thread count (None: `search_threads()`).
+
+    numba's JIT kernel, or, for float32 while this process has not loaded it yet, the one
+    compiled ahead of time at install (`_aot`: same values, holds the GIL, so one thread),
+    and then the JIT kernel loads in a daemon thread 1 s later (after a first question has
+    been drawn) for the searches after it.
+    """
+    from easyq_tui import _aot, _kernels
+
+    name = "weak_rows" if weak else "strict_rows"
+    jit: Any = getattr(_kernels, name)  # a numba dispatcher
+    if ftype is np.float32 and not jit.overloads:
+        aot = _aot.search_kernels()
+        if aot is not None:
+            with _EXECUTOR_LOCK:
+                start = weak not in _JIT_LOADING
+                _JIT_LOADING.add(weak)
+            if start:
+                timer = threading.Timer(1.0, jit.compile, args=(_aot.SIGNATURES[name],))
+                timer.daemon = True
+                timer.start()
+            return aot[name], 1
+    return jit, None
+
+
 def search_compiled(weak: bool) -> bool | None:
     """Whether `best_pair`'s kernels of this kind are compiled, in this process or in numba's
     on-disk cache for the current source (a fresh install's first search compiles them: 6-9 s
     on a 2-core machine). None: numba's cache could not be read (its private API changed).
     """
-    from easyq_tui import _kernels
+    from easyq_tui import _aot, _kernels
 
+    if _aot.search_kernels() is not None:
+        return True  # compiled at install
     kernel: Any = _kernels.weak_rows if weak else _kernels.strict_rows  # a numba dispatcher
     try:
         # The cached code holds its callees too. An index with entries holds them for this
@@ -606,23 +637,23 @@ def search_compiled(weak: bool) -> bool | None:
         return None
 
 
-def warm_up(weak: bool | None = None) -> None:
+def warm_up(weak: bool | None = None, sampler: bool = True) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of the first question: the
-    posterior sampler and `best_pair`'s float32 kernel (strict, weak or, with None, both).
+    posterior sampler (unless `sampler` is False) and `best_pair`'s float32 JIT kernel
+    (strict, weak or, with None, both).
 
     A fresh install otherwise pays the compilation inside its first question. Call it early
     and off the main thread, e.g. while the pool loads:
     `threading.Thread(target=acquisition.warm_up, args=(weak,), daemon=True).start()`;
     numba's compiler lock makes a concurrent first `best_pair` wait for it, not compile twice.
     """
-    from easyq_tui import posterior
+    from easyq_tui import _aot, _kernels, posterior
 
-    rng = np.random.default_rng(0)
-    f = rng.standard_normal((6, 2))
-    w = rng.standard_normal((8, 2)) * 0.3
-    for delta in ([0.0, 1.0] if weak is None else [1.0 if weak else 0.0]):
-        best_pair(f, w, delta)
-    posterior.warm_up()
+    for kind in ([False, True] if weak is None else [weak]):
+        name = "weak_rows" if kind else "strict_rows"
+        getattr(_kernels, name).compile(_aot.SIGNATURES[name])  # the JIT's, not `_aot`'s
+    if sampler:
+        posterior.warm_up()
 
 
 def _random_pair(f: np.ndarray, w: np.ndarray, delta: float | np.ndarray,

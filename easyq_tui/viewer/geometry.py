@@ -13,7 +13,6 @@ from typing import Any
 
 import mujoco
 import numpy as np
-import trimesh
 
 # MuJoCo draws geom groups 0-2 by default; menagerie-style models put collision-only
 # duplicates of the visual meshes in group 3, which would z-fight with the visuals.
@@ -106,12 +105,18 @@ def geom_color(model: mujoco.MjModel, g: int) -> tuple[tuple[int, int, int], flo
 
 
 def _capsule(radius: float, half_length: float) -> tuple[np.ndarray, np.ndarray]:
+    # trimesh (with scipy.spatial) takes ~1.2 s to import: only when a scene has one, not
+    # before `easyq run` can draw its first screen.
+    import trimesh.creation
+
     # trimesh's capsule is along Z, like MuJoCo's; height is the cylinder part.
     mesh = trimesh.creation.capsule(height=2.0 * half_length, radius=radius, count=[16, 16])
     return mesh.vertices.astype(np.float32), mesh.faces.astype(np.uint32)
 
 
 def _ellipsoid(radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh.creation
+
     mesh = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     return (mesh.vertices * radii[None, :]).astype(np.float32), mesh.faces.astype(np.uint32)
 

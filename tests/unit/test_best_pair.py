@@ -376,11 +376,13 @@ def test_search_compiled_says_whether_a_first_search_compiles(tmp_path) -> None:
 
     from easyq_tui import acquisition
 
-    # A fresh install: numba's cache is empty, nothing compiled in the process.
+    # A fresh wheel install: numba's cache is empty, nothing compiled in the process, and no
+    # kernels compiled ahead of time (an editable install has them: then the search is ready).
     script = "from easyq_tui import acquisition as a; print(a.search_compiled(False))"
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty")}
-    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
-                         text=True, timeout=120)
-    assert out.stdout.split() == ["False"], out.stderr[-2000:]
+    for aot, said in (("1", "False"), ("", "True")):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty"), "EASYQ_NO_AOT": aot}
+        out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                             text=True, timeout=120)
+        assert out.stdout.split() == [said], out.stderr[-2000:]
     acquisition.best_pair(np.eye(3), np.ones((4, 3)) / 2, 0.0)
     assert acquisition.search_compiled(False) is True

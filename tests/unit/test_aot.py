@@ -1,0 +1,95 @@
+"""The ahead-of-time search kernels (`easyq_tui._aot`): built by the editable install, equal to
+the JIT's bit for bit, used only when current, and only until the JIT kernels are loaded."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from easyq_tui import _aot, _kernels, acquisition
+from easyq_tui.posterior import uniform_ball
+from easyq_tui.stopping import Cost
+
+
+def _inputs(weak: bool, per_sample: bool, seed: int) -> tuple:
+    rng = np.random.default_rng(seed)
+    f = rng.normal(size=(60, 4))
+    w = uniform_ball(100, 4, rng) * 3
+    delta = rng.uniform(0.2, 2.0, 100) if per_sample else np.full(100, 1.0)
+    r, _ = acquisition._shifted_rewards(f, w, 1.0)
+    ar, cst, c = acquisition.kernel_inputs(r, delta if weak else None, np.float32)
+    return f, ar, cst, c
+
+
+@pytest.mark.parametrize("weak,per_sample", [(False, False), (True, False), (True, True)])
+@pytest.mark.parametrize("volume", [False, True])
+@pytest.mark.parametrize("cost", [None, Cost(0.05), Cost(0.3, "interpretability")])
+def test_aot_kernels_equal_the_jit_bit_for_bit(weak, per_sample, volume, cost) -> None:  # noqa: ANN001
+    kernels = _aot.search_kernels()
+    assert kernels is not None, "pip install -e . builds easyq_tui/_kernels_aot*.so (hatch_build.py)"
+    f, ar, cst, c = _inputs(weak, per_sample, seed=3)
+    n = len(f)
+    mode, eps, cost_vec = acquisition._cost_args(cost, f)
+    ptr, idx = acquisition._excluded([(0, 1), (5, 9), (20, 59)], n)
+    rows = np.arange(n, dtype=np.int64)
+    thresh = 0.1
+    out = {}
+    for kind, fn in (("jit", getattr(_kernels, "weak_rows" if weak else "strict_rows")),
+                     ("aot", kernels["weak_rows" if weak else "strict_rows"])):
+        vals, js = np.full(n, -np.inf), np.full(n, -1, np.int64)
+        cand = (np.zeros(4000, np.int64), np.zeros(4000, np.int64), np.zeros(4000))
+        head = (ar, cst, c) if weak else (ar, c, 120)
+        found = fn(*head, volume, mode, eps, f, cost_vec, ptr, idx, rows, thresh, vals, js, *cand)
+        out[kind] = (vals, js, found, cand)
+    (v1, j1, n1, c1), (v2, j2, n2, c2) = out["jit"], out["aot"]
+    assert np.isfinite(v1).sum() == n - 1
+    np.testing.assert_array_equal(v1, v2)
+    np.testing.assert_array_equal(j1, j2)
+    assert n1 == n2 > 0
+    for a, b in zip(c1, c2, strict=True):
+        np.testing.assert_array_equal(a[:n1], b[:n1])
+
+
+def test_a_stale_or_foreign_module_is_not_used(monkeypatch) -> None:  # noqa: ANN001
+    assert _aot.search_kernels() is not None
+    real = _aot.stamp()
+    for changed in ({**real, "source_sha256": "0" * 64}, {**real, "cpu": "another-cpu"}):
+        monkeypatch.setattr(_aot, "_loaded", {})
+        monkeypatch.setattr(_aot, "stamp", lambda changed=changed: changed)
+        assert _aot.search_kernels() is None
+    monkeypatch.setattr(_aot, "stamp", lambda: real)
+    monkeypatch.setattr(_aot, "_loaded", {})
+    monkeypatch.setenv("EASYQ_NO_AOT", "1")
+    assert _aot.search_kernels() is None
+    monkeypatch.delenv("EASYQ_NO_AOT")
+    monkeypatch.setattr(_aot, "_loaded", {})
+    assert _aot.search_kernels() is not None
+    assert json.loads(_aot.STAMP.read_text()) == real
+
+
+def test_a_process_searches_with_the_aot_kernels_until_the_jit_has_loaded() -> None:
+    # A new process: its first search must not wait for numba's JIT (1.8 s even cached, 6-9 s
+    # compiling), and once the JIT kernel has loaded in the background the searches use it.
+    script = """
+import time, numpy as np
+from easyq_tui import _kernels, acquisition as a
+rng = np.random.default_rng(0)
+f, w = rng.normal(size=(300, 4)), rng.normal(size=(100, 4)) * 0.4
+first = a.best_pair(f, w, 1.0)
+before = len(_kernels.weak_rows.overloads)
+deadline = time.time() + 300
+while not _kernels.weak_rows.overloads and time.time() < deadline:
+    time.sleep(0.05)
+fn, threads = a.row_kernel(True, np.float32)
+print(before, len(_kernels.weak_rows.overloads), fn is _kernels.weak_rows, threads,
+      first == a.best_pair(f, w, 1.0))
+"""
+    env = {k: v for k, v in os.environ.items() if k != "EASYQ_NO_AOT"}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=400)
+    assert out.stdout.split() == ["0", "1", "True", "None", "True"], out.stderr[-2000:]
