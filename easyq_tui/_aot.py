@@ -50,11 +50,11 @@ def build(folder: Path = HERE) -> Path:
     """Compile the kernels into `folder` (~15 s); returns the extension's path."""
     import warnings
 
-    from numba.pycc import CC
+    from numba import pycc
 
     from easyq_tui import _kernels
 
-    cc = CC(MODULE)
+    cc: Any = pycc.CC(MODULE)  # type: ignore[attr-defined, no-untyped-call]
     cc.output_dir = str(folder)
     cc.target_cpu = "host"  # the SIMD width the JIT would use; the stamp pins the CPU
     for name, signature in SIGNATURES.items():

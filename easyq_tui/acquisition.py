@@ -499,7 +499,7 @@ def best_pair(
     mode, eps, cost_vec = _cost_args(cost, f)
     volume = method == "volume"
 
-    def make_kernel(ft: type) -> tuple[Callable[..., int], np.ndarray, np.ndarray, int]:
+    def make_kernel(ft: type) -> tuple[Callable[..., int], np.ndarray, np.ndarray, int | None]:
         ar, cst, c = kernel_inputs(r, dl if weak else None, ft)
         vals = np.full(n, -np.inf)
         js = np.full(n, -1, dtype=np.int64)
