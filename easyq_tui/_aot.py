@@ -6,7 +6,9 @@ editable install (hatch_build.py) also compiles `_kernels.strict_rows` and `weak
 float32 with numba's ahead-of-time compiler into `_kernels_aot*.so` beside this file, which
 imports in ~0.2 s. `acquisition.best_pair` uses it until the JIT kernels are loaded (they
 release the GIL, so their searches use every core; this module's hold it). The two are the
-same source compiled by the same LLVM, and give bit-identical values (tests/unit/test_aot.py).
+same source compiled by the same LLVM: their float32 values agree to ~1e-7 (not always to the
+last bit: two compiles may vectorise a sum differently), far inside the tolerance that
+`best_pair` rescores in float64, so both give the same pair (tests/unit/test_aot.py).
 
 The module is used only if its stamp names the current `_kernels.py` (sha256) and this CPU
 (it is compiled for the host's instruction set): an edited kernel, or a checkout copied to

@@ -17,6 +17,11 @@ import numpy as np
 from llvmlite import ir
 from numba import types
 
+from easyq_tui._kernel_numbers import NEGLOG_MAX_ERROR, kernel_constants, volume_p_error
+
+__all__ = ["NEGLOG_MAX_ERROR", "kernel_constants", "mh_chains", "strict_rows", "volume_p_error",
+           "weak_rows"]
+
 if TYPE_CHECKING:  # numba is untyped: decorated functions keep their own signatures
     _Fn = TypeVar("_Fn", bound=Callable[..., Any])
 
@@ -180,7 +185,7 @@ def mh_chains(theta: np.ndarray, lp: np.ndarray, z: np.ndarray, log_u: np.ndarra
 # compile for float64 (reward ranges float32 cannot carry); constants come in `c`, a tuple in
 # the arrays' type, so float32 loops stay float32.
 
-LN2 = math.log(2.0)
+LN2 = math.log(2.0)  # = _kernel_numbers.LN2 (the constants, the error bounds: no numba there)
 TILE = 1024  # pairs per inner sweep (3 running sums of 4 KB each)
 
 # -log(m) for m in [1/2, 1] as a polynomial in t = m - 3/4: a degree-6 Chebyshev fit, max error
@@ -188,7 +193,6 @@ TILE = 1024  # pairs per inner sweep (3 running sums of 4 KB each)
 # of the weak kernel without a library call.
 NEGLOG_FIT = (0.2876818890389594, -1.3333673452034966, 0.8889815896412577, -0.785852338077925,
               0.7828645547284028, -0.9743681452358093, 1.1145009615437207)
-NEGLOG_MAX_ERROR = 1.6e-6
 # log(x) = e ln 2 + log(m), m in [sqrt(1/2), sqrt(2)): the Cephes logf polynomial (1 ulp).
 _LOGF = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
          -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
@@ -197,24 +201,6 @@ _L = tuple(np.float32(v) for v in _LOGF)
 _LOGF_C = (np.float32(0.70710678), np.float32(-2.12194440e-4), np.float32(0.5),
            np.float32(0.693359375), np.float32(1.0), np.float32(1e-30))
 _I23, _I126, _IMANT, _IHALF = np.int32(23), np.int32(126), np.int32(0x007FFFFF), np.int32(0x3F000000)
-
-
-def volume_p_error(m_padded: int) -> float:
-    """A bound on |pbar - P̄|: the strict kernel's float32 mean probability against float64's.
-
-    The kernel adds M' terms p = a / (a + b) (each off by a few units u = 2^-24 from the
-    rounding of a, b and the division) four at a time into a running float32 sum, which errs by
-    at most about (M' / 4 + 4) u relative to the sum (<= M'), i.e. (M' / 4 + 4) u in pbar;
-    this doubles that and adds 24 u. For M' = 100: 4.9e-6 (measured on the tests' pools: 3.0e-7).
-    """
-    return (m_padded / 4 + 16) * 2.0**-23
-
-
-def kernel_constants(dtype: type, m: int, pad: int = 0) -> Consts:
-    """(0, 1, 1/ln 2, 3/4, 1/M, pad/2, pad ln 2) in the kernel's float type, so float32 loops
-    stay float32 (numba promotes float32 op int64 to float64); pad: neutral samples appended
-    to the strict kernel's M (see `_strict_row`)."""
-    return tuple(dtype(v) for v in (0.0, 1.0, 1.0 / LN2, 0.75, 1.0 / m, pad / 2, pad * LN2))
 
 
 @intrinsic

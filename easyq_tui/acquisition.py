@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from easyq_tui import numerics
+from easyq_tui import _kernel_numbers, numerics
 from easyq_tui.choice_model import answer_log_probs, log_probs_strict
 from easyq_tui.errors import EasyqError
 
@@ -296,13 +296,11 @@ def rank_tolerance(ftype: type, method: str, weak: bool) -> float:
     """
     if ftype is np.float64:
         return 1e-9
-    from easyq_tui import _kernels
-
     if method == "volume":
         return 3e-6  # measured max error 3.7e-7: no logs, only sums of probabilities
     bound = 3e-5
     if weak:
-        bound += 2 * _kernels.NEGLOG_MAX_ERROR / LN2
+        bound += 2 * _kernel_numbers.NEGLOG_MAX_ERROR / LN2
     return bound
 
 
@@ -407,7 +405,6 @@ def kernel_inputs(r: np.ndarray, delta: np.ndarray | None,
         neutral samples a = 1, R = 0); cst (4, M) e^delta, delta, e^{2 delta} - 1 and
         log(e^{2 delta} - 1) (0 where delta = 0; empty for strict); the kernel constants.
     """
-    from easyq_tui import _kernels
 
     n, m = r.shape
     pad = 0 if delta is not None else -m % 4
@@ -415,12 +412,12 @@ def kernel_inputs(r: np.ndarray, delta: np.ndarray | None,
     ar[1, :m] = r.T
     ar[0] = np.exp(ar[1].astype(float))
     if delta is None:
-        return ar, np.zeros((4, 0), dtype=ftype), _kernels.kernel_constants(ftype, m, pad)
+        return ar, np.zeros((4, 0), dtype=ftype), _kernel_numbers.kernel_constants(ftype, m, pad)
     e1 = np.expm1(2 * delta)
     with np.errstate(divide="ignore"):
         le = np.where(delta > 0, np.log(np.where(delta > 0, e1, 1.0)), 0.0)
     cst: np.ndarray = np.ascontiguousarray(np.stack([np.exp(delta), delta, e1, le]), dtype=ftype)
-    return ar, cst, _kernels.kernel_constants(ftype, m)
+    return ar, cst, _kernel_numbers.kernel_constants(ftype, m)
 
 
 def best_pair(
@@ -548,15 +545,14 @@ def _volume_threshold(best: float, m_padded: int) -> float:
     """The lowest strict volume-removal kernel value that may still be the float64 best.
 
     v = 2 P̄ (1 - P̄) = 1/2 - 2 (P̄ - 1/2)^2 falls with |P̄ - 1/2|, and the kernel knows P̄ to
-    e = `_kernels.volume_p_error`: a pair can beat the kernel's best (deviation d_b) only if
+    e = `_kernel_numbers.volume_p_error`: a pair can beat the kernel's best (deviation d_b) only if
     its kernel deviation is at most d_b + 2 e. A flat tolerance on v would be far looser near
     the maximum, where v is flat in P̄: 2 e in P̄ is only ~1e-10 of v there (and a flat 6e-6
     of v let thousands of near-ties through, so their rows were scored again in float64).
     """
-    from easyq_tui import _kernels
 
     d_best = math.sqrt(max(0.5 - best, 0.0) / 2)
-    reach = d_best + 2 * _kernels.volume_p_error(m_padded)
+    reach = d_best + 2 * _kernel_numbers.volume_p_error(m_padded)
     return 0.5 - 2 * reach * reach
 
 
@@ -601,21 +597,26 @@ def row_kernel(weak: bool, ftype: type) -> tuple[Callable[..., int], int | None]
     and then the JIT kernel loads in a daemon thread 1 s later (after a first question has
     been drawn) for the searches after it.
     """
-    from easyq_tui import _aot, _kernels
+    import sys
+
+    from easyq_tui import _aot
 
     name = "weak_rows" if weak else "strict_rows"
-    jit: Any = getattr(_kernels, name)  # a numba dispatcher
-    if ftype is np.float32 and not jit.overloads:
+    loaded = sys.modules.get("easyq_tui._kernels")  # importing it imports numba: 0.6 s
+    if ftype is np.float32 and (loaded is None or not getattr(loaded, name).overloads):
         aot = _aot.search_kernels()
         if aot is not None:
             with _EXECUTOR_LOCK:
                 start = weak not in _JIT_LOADING
                 _JIT_LOADING.add(weak)
             if start:
-                timer = threading.Timer(1.0, jit.compile, args=(_aot.SIGNATURES[name],))
+                timer = threading.Timer(1.0, warm_up, args=(weak,), kwargs={"sampler": False})
                 timer.daemon = True
                 timer.start()
             return aot[name], 1
+    from easyq_tui import _kernels
+
+    jit: Callable[..., int] = getattr(_kernels, name)  # a numba dispatcher
     return jit, None
 
 

@@ -1,5 +1,5 @@
-"""The ahead-of-time search kernels (`easyq_tui._aot`): built by the editable install, equal to
-the JIT's bit for bit, used only when current, and only until the JIT kernels are loaded."""
+"""The ahead-of-time search kernels (`easyq_tui._aot`): built by the editable install, ranking as
+the JIT's do (the same best pair), used only when current, and only until the JIT has loaded."""
 
 from __future__ import annotations
 
@@ -29,7 +29,10 @@ def _inputs(weak: bool, per_sample: bool, seed: int) -> tuple:
 @pytest.mark.parametrize("weak,per_sample", [(False, False), (True, False), (True, True)])
 @pytest.mark.parametrize("volume", [False, True])
 @pytest.mark.parametrize("cost", [None, Cost(0.05), Cost(0.3, "interpretability")])
-def test_aot_kernels_equal_the_jit_bit_for_bit(weak, per_sample, volume, cost) -> None:  # noqa: ANN001
+def test_aot_kernels_rank_as_the_jit(weak, per_sample, volume, cost) -> None:  # noqa: ANN001
+    # The same source through the same LLVM, but not the same compile: float32 sums may differ
+    # in their last bit (1.8e-7 seen), far inside the rank tolerance (3e-5) that best_pair
+    # rescores in float64.
     kernels = _aot.search_kernels()
     assert kernels is not None, "pip install -e . builds easyq_tui/_kernels_aot*.so (hatch_build.py)"
     f, ar, cst, c = _inputs(weak, per_sample, seed=3)
@@ -37,22 +40,38 @@ def test_aot_kernels_equal_the_jit_bit_for_bit(weak, per_sample, volume, cost) -
     mode, eps, cost_vec = acquisition._cost_args(cost, f)
     ptr, idx = acquisition._excluded([(0, 1), (5, 9), (20, 59)], n)
     rows = np.arange(n, dtype=np.int64)
-    thresh = 0.1
     out = {}
     for kind, fn in (("jit", getattr(_kernels, "weak_rows" if weak else "strict_rows")),
                      ("aot", kernels["weak_rows" if weak else "strict_rows"])):
         vals, js = np.full(n, -np.inf), np.full(n, -1, np.int64)
-        cand = (np.zeros(4000, np.int64), np.zeros(4000, np.int64), np.zeros(4000))
+        none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
         head = (ar, cst, c) if weak else (ar, c, 120)
-        found = fn(*head, volume, mode, eps, f, cost_vec, ptr, idx, rows, thresh, vals, js, *cand)
-        out[kind] = (vals, js, found, cand)
-    (v1, j1, n1, c1), (v2, j2, n2, c2) = out["jit"], out["aot"]
-    assert np.isfinite(v1).sum() == n - 1
-    np.testing.assert_array_equal(v1, v2)
-    np.testing.assert_array_equal(j1, j2)
-    assert n1 == n2 > 0
-    for a, b in zip(c1, c2, strict=True):
-        np.testing.assert_array_equal(a[:n1], b[:n1])
+        fn(*head, volume, mode, eps, f, cost_vec, ptr, idx, rows, np.inf, vals, js, *none)
+        out[kind] = vals
+    assert np.isfinite(out["jit"]).sum() == n - 1
+    assert np.array_equal(np.isfinite(out["jit"]), np.isfinite(out["aot"]))
+    finite = np.isfinite(out["jit"])
+    assert np.abs(out["jit"][finite] - out["aot"][finite]).max() <= 1e-6
+
+
+@pytest.mark.parametrize("delta", [0.0, 1.0, "per-sample"])
+@pytest.mark.parametrize("method", ["information", "volume"])
+def test_best_pair_is_the_same_with_either_kernel(monkeypatch, delta, method) -> None:  # noqa: ANN001
+    kernels = _aot.search_kernels()
+    assert kernels is not None
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        f = rng.normal(size=(80, 4))
+        w = uniform_ball(100, 4, rng) * (1 + 2 * seed)
+        dl = rng.uniform(0.2, 2.0, 100) if delta == "per-sample" else delta
+        exclude = [(0, 1), (2, 3)]
+        with monkeypatch.context() as m:
+            m.setattr(acquisition, "row_kernel", lambda weak, ft: (
+                (kernels["weak_rows" if weak else "strict_rows"], 1) if ft is np.float32
+                else (getattr(_kernels, "weak_rows" if weak else "strict_rows"), None)))
+            aot = acquisition.best_pair(f, w, dl, method, exclude, cost=Cost(0.01))
+        jit = acquisition.best_pair(f, w, dl, method, exclude, cost=Cost(0.01))
+        assert aot == jit
 
 
 def test_a_stale_or_foreign_module_is_not_used(monkeypatch) -> None:  # noqa: ANN001

@@ -324,8 +324,8 @@ def test_pools_wider_than_a_tile(delta) -> None:  # noqa: ANN001
 @pytest.mark.parametrize(("scale", "m"), [(1.0, 100), (12.0, 250), (1.0, 3), (0.1, 1)])
 def test_strict_volume_kernel_knows_pbar_within_its_bound(scale, m) -> None:  # noqa: ANN001
     """The strict volume kernel's value 1/2 - 2 dev^2 gives |P̄ - 1/2| within
-    `_kernels.volume_p_error` of float64 (the bound `best_pair`'s tie threshold uses)."""
-    from easyq_tui import _kernels
+    `_kernel_numbers.volume_p_error` of float64 (the bound `best_pair`'s tie threshold uses)."""
+    from easyq_tui import _kernel_numbers
     from easyq_tui.acquisition import ar_samples
 
     rng = np.random.default_rng(17)
@@ -336,7 +336,7 @@ def test_strict_volume_kernel_knows_pbar_within_its_bound(scale, m) -> None:  # 
     pbar = (1 / (1 + np.exp(-(f[ii] - f[jj]) @ w.T))).mean(axis=1)
     dev32 = np.sqrt(np.maximum(0.5 - _kernel_values(f, w, 0.0, 1.0, np.float32, True), 0) / 2)
     err = np.abs(dev32 - np.abs(pbar - 0.5))
-    assert err.max() <= _kernels.volume_p_error(ar_samples(m))
+    assert err.max() <= _kernel_numbers.volume_p_error(ar_samples(m))
     assert err.max() > 0  # float32 does err: the bound is not vacuous here
 
 
