@@ -586,7 +586,8 @@ def _scores(method: str, psi: np.ndarray, w: np.ndarray, delta: float | np.ndarr
     return out
 
 
-_JIT_LOADING: set[bool] = set()
+_JIT_LOADING: set[bool] = set()  # weak or not: loading in the background
+_JIT_READY: set[bool] = set()  # loaded by `warm_up`
 
 
 def row_kernel(weak: bool, ftype: type) -> tuple[Callable[..., int], int | None]:
@@ -597,13 +598,12 @@ def row_kernel(weak: bool, ftype: type) -> tuple[Callable[..., int], int | None]
     and then the JIT kernel loads in a daemon thread 1 s later (after a first question has
     been drawn) for the searches after it.
     """
-    import sys
-
     from easyq_tui import _aot
 
     name = "weak_rows" if weak else "strict_rows"
-    loaded = sys.modules.get("easyq_tui._kernels")  # importing it imports numba: 0.6 s
-    if ftype is np.float32 and (loaded is None or not getattr(loaded, name).overloads):
+    # Not `_kernels.<name>.overloads`: importing `_kernels` imports numba (0.6 s), and another
+    # thread (the sampler's warm-up) may be half-way through importing it.
+    if ftype is np.float32 and weak not in _JIT_READY:
         aot = _aot.search_kernels()
         if aot is not None:
             with _EXECUTOR_LOCK:
@@ -653,6 +653,7 @@ def warm_up(weak: bool | None = None, sampler: bool = True) -> None:
     for kind in ([False, True] if weak is None else [weak]):
         name = "weak_rows" if kind else "strict_rows"
         getattr(_kernels, name).compile(_aot.SIGNATURES[name])  # the JIT's, not `_aot`'s
+        _JIT_READY.add(kind)
     if sampler:
         posterior.warm_up()
 

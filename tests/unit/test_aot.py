@@ -102,7 +102,7 @@ f, w = rng.normal(size=(300, 4)), rng.normal(size=(100, 4)) * 0.4
 first = a.best_pair(f, w, 1.0)
 before = len(_kernels.weak_rows.overloads)
 deadline = time.time() + 300
-while not _kernels.weak_rows.overloads and time.time() < deadline:
+while True not in a._JIT_READY and time.time() < deadline:
     time.sleep(0.05)
 fn, threads = a.row_kernel(True, np.float32)
 print(before, len(_kernels.weak_rows.overloads), fn is _kernels.weak_rows, threads,
@@ -112,3 +112,20 @@ print(before, len(_kernels.weak_rows.overloads), fn is _kernels.weak_rows, threa
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                          text=True, timeout=400)
     assert out.stdout.split() == ["0", "1", "True", "None", "True"], out.stderr[-2000:]
+
+
+def test_a_search_while_another_thread_imports_the_jit_kernels() -> None:
+    # The app's sampler warm-up imports `_kernels` (numba: ~0.6 s) while a search may start; a
+    # search must not touch the half-imported module (it once failed with AttributeError).
+    script = """
+import threading, time, numpy as np
+from easyq_tui import posterior, acquisition as a
+threading.Thread(target=posterior.warm_up, daemon=True).start()
+time.sleep(0.05)
+rng = np.random.default_rng(0)
+print(a.best_pair(rng.normal(size=(50, 4)), rng.normal(size=(100, 4)) * 0.4, 1.0)[:2])
+"""
+    env = {k: v for k, v in os.environ.items() if k != "EASYQ_NO_AOT"}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=400)
+    assert out.returncode == 0 and out.stdout.startswith("("), out.stderr[-2000:]
