@@ -274,9 +274,10 @@ def _first_question_s(folder: Path, argv: list[str], env: dict[str, str]) -> flo
 
 def first_question(runs: int = 3) -> dict[str, Any]:
     """Start to first question on screen: the installed `easyq run` in tmux (Driver, pool 1000,
-    weak, viewer on), with numba's cache as the install left it (an editable install compiles
-    the kernels: hatch_build.py) and with an empty NUMBA_CACHE_DIR (nothing compiled: what a
-    fresh install had before). Runs alternate; medians in seconds."""
+    weak, viewer on), as an editable install leaves it (the search kernels compiled ahead of
+    time and numba's cache filled: hatch_build.py); without the ahead-of-time kernels
+    (EASYQ_NO_AOT: numba loads its cached kernels first); and without either (an empty
+    NUMBA_CACHE_DIR too: what a fresh install had before). Runs alternate; medians in s."""
     import os
     import shutil
 
@@ -287,15 +288,17 @@ def first_question(runs: int = 3) -> dict[str, Any]:
     if easyq is None or shutil.which("tmux") is None:
         return {"skipped": "needs the installed easyq command and tmux"}
     load_pool(DEFAULT_SCENE, 1000, 0)
-    names = ("EASYQ_CACHE_DIR", "PYTHONPATH", "MUJOCO_GL", "NUMBA_CACHE_DIR")
+    names = ("EASYQ_CACHE_DIR", "PYTHONPATH", "MUJOCO_GL", "NUMBA_CACHE_DIR", "EASYQ_NO_AOT")
     env = {n: os.environ[n] for n in names if n in os.environ}
-    times: dict[str, list[float]] = {"installed_cache": [], "empty_numba_cache": []}
+    times: dict[str, list[float]] = {"installed": [], "no_aot": [], "no_aot_empty_numba_cache": []}
     load_before = load_average()
     for k in range(runs):
         for kind in times:
             with tempfile.TemporaryDirectory(prefix="easyq-bench-first-") as name:
                 run_env = {**env, "EASYQ_SESSIONS_DIR": name}
-                if kind == "empty_numba_cache":
+                if kind != "installed":
+                    run_env["EASYQ_NO_AOT"] = "1"
+                if kind == "no_aot_empty_numba_cache":
                     run_env["NUMBA_CACHE_DIR"] = name
                 argv = [easyq, "run", "--scene", DEFAULT_SCENE, "--pool", "1000", "--seed",
                         str(k), "--weak", "--port", str(_free_port()),
@@ -304,7 +307,7 @@ def first_question(runs: int = 3) -> dict[str, Any]:
     return {**{k: {"median_s": float(np.median(v)), "all_s": [round(x, 2) for x in v]}
                for k, v in times.items()},
             "target_s": FIRST_QUESTION_TARGET_S,
-            "target_met": float(np.median(times["installed_cache"])) <= FIRST_QUESTION_TARGET_S,
+            "target_met": float(np.median(times["installed"])) <= FIRST_QUESTION_TARGET_S,
             "load_average_before": load_before, "load_average_after": load_average()}
 
 

@@ -28,7 +28,7 @@ TARGETS = {
     "weak_over_strict_max": 1.5,
     "weak_4000_ms_max": 300.0,        # N = 4000: 8 million pairs
     "weak_10000_ms_max": 2000.0,      # N = 10,000: 50 million pairs
-    "cold_first_call_s_max": 3.0,     # import + best_pair (N = 1000), empty numba cache
+    "cold_first_call_s_max": 3.0,     # import + best_pair (N = 1000), empty numba cache, _aot
     "posterior_ms_max": 20.0,
     "peak_extra_mb_max": 100.0,
 }
@@ -160,29 +160,37 @@ print(json.dumps({"import_s": t1 - t0, "best_pair_s": t2 - t1, "total_s": t2 - t
 """
 
 
-def _fresh(snippet: str, cache: str, *args: str) -> dict[str, float]:
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+def _fresh(snippet: str, cache: str, *args: str, aot: bool = False) -> dict[str, float]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, EASYQ_NO_AOT="" if aot else "1")
     proc = subprocess.run([sys.executable, "-c", snippet, *args], env=env, capture_output=True,
                           text=True, check=True)
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def compile_seconds() -> dict[str, float]:
+def compile_seconds() -> dict[str, Any]:
     """First-call cost in a fresh process: with an empty numba cache, then with it filled.
 
     `cold_best_pair_{strict,weak}_s`: a fresh `python -c` that imports easyq_tui.acquisition
     and calls best_pair once on N = 1000, M = 100 (the first question's search), wall time
-    from before the import, each with its own empty cache; `cold_first_call_s` /
-    `cached_first_call_s`: best_pair strict + weak + the posterior sampler on tiny inputs
-    (the measure of issue 2).
+    from before the import, each with its own empty cache and without the kernels compiled
+    at install (EASYQ_NO_AOT: numba's JIT compiles), `cached_...` the same with that cache
+    filled, `aot_...` the same with an empty cache and the install's `_aot` kernels (what a
+    fresh editable install's first search costs; `aot_available` says whether they exist);
+    `cold_first_call_s` / `cached_first_call_s`: best_pair strict + weak + the posterior
+    sampler on tiny inputs, JIT (the measure of issue 2).
     """
-    out: dict[str, float] = {}
+    from easyq_tui import _aot
+
+    out: dict[str, Any] = {"aot_available": _aot.search_kernels() is not None}
     for kind, delta in (("strict", "0.0"), ("weak", "1.0")):
         with tempfile.TemporaryDirectory(prefix="easyq-numba-") as cache:
             out[f"cold_best_pair_{kind}_s"] = round(
                 _fresh(_FIRST_QUESTION_SNIPPET, cache, delta)["total_s"], 3)
             out[f"cached_best_pair_{kind}_s"] = round(
                 _fresh(_FIRST_QUESTION_SNIPPET, cache, delta)["total_s"], 3)
+        with tempfile.TemporaryDirectory(prefix="easyq-numba-") as cache:
+            out[f"aot_best_pair_{kind}_s"] = round(
+                _fresh(_FIRST_QUESTION_SNIPPET, cache, delta, aot=True)["total_s"], 3)
     with tempfile.TemporaryDirectory(prefix="easyq-numba-") as cache:
         for label in ("cold", "cached"):
             res = _fresh(_COMPILE_SNIPPET, cache)
@@ -293,8 +301,10 @@ def run(quick: bool = False) -> dict[str, Any]:
         "weak_4000_ms": big["4000"]["weak_ms"] <= TARGETS["weak_4000_ms_max"],
         "weak_10000_ms": ("10000" in big
                           and big["10000"]["weak_ms"] <= TARGETS["weak_10000_ms_max"]),
-        "cold_first_call_s": (not quick and max(res["compile"]["cold_best_pair_strict_s"],
-                                                res["compile"]["cold_best_pair_weak_s"])
+        # a fresh editable install's first search: the kernels compiled at install (`_aot`)
+        "cold_first_call_s": (not quick and res["compile"]["aot_available"]
+                              and max(res["compile"]["aot_best_pair_strict_s"],
+                                      res["compile"]["aot_best_pair_weak_s"])
                               <= TARGETS["cold_first_call_s_max"]),
         "posterior_ms": res["posterior_30_answers_ms"] <= TARGETS["posterior_ms_max"],
         "peak_extra_mb": res["peak_extra_mb"] <= TARGETS["peak_extra_mb_max"],
