@@ -17,11 +17,6 @@ import numpy as np
 from llvmlite import ir
 from numba import types
 
-from easyq_tui._kernel_numbers import NEGLOG_MAX_ERROR, kernel_constants, volume_p_error
-
-__all__ = ["NEGLOG_MAX_ERROR", "kernel_constants", "mh_chains", "strict_rows", "volume_p_error",
-           "weak_rows"]
-
 if TYPE_CHECKING:  # numba is untyped: decorated functions keep their own signatures
     _Fn = TypeVar("_Fn", bound=Callable[..., Any])
 
@@ -35,7 +30,7 @@ else:
 Real = Any
 """A float32 or float64 scalar: each kernel compiles for the arrays' float type."""
 Consts = tuple[Any, ...]
-"""`kernel_constants`: numbers in the kernel's float type."""
+"""`_kernel_numbers.kernel_constants`: numbers in the kernel's float type."""
 
 # ---- posterior ------------------------------------------------------------------------------
 
@@ -185,7 +180,10 @@ def mh_chains(theta: np.ndarray, lp: np.ndarray, z: np.ndarray, log_u: np.ndarra
 # compile for float64 (reward ranges float32 cannot carry); constants come in `c`, a tuple in
 # the arrays' type, so float32 loops stay float32.
 
-LN2 = math.log(2.0)  # = _kernel_numbers.LN2 (the constants, the error bounds: no numba there)
+LN2 = math.log(2.0)
+# The constants the kernels take (`c`: kernel_constants) and the bounds of their float32 errors
+# (NEGLOG_MAX_ERROR of NEGLOG_FIT below, volume_p_error) are in `_kernel_numbers`, which its
+# callers import without loading numba.
 TILE = 1024  # pairs per inner sweep (3 running sums of 4 KB each)
 
 # -log(m) for m in [1/2, 1] as a polynomial in t = m - 3/4: a degree-6 Chebyshev fit, max error

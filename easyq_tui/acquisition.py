@@ -405,7 +405,6 @@ def kernel_inputs(r: np.ndarray, delta: np.ndarray | None,
         neutral samples a = 1, R = 0); cst (4, M) e^delta, delta, e^{2 delta} - 1 and
         log(e^{2 delta} - 1) (0 where delta = 0; empty for strict); the kernel constants.
     """
-
     n, m = r.shape
     pad = 0 if delta is not None else -m % 4
     ar = np.zeros((2, m + pad, n), dtype=ftype)
@@ -545,12 +544,11 @@ def _volume_threshold(best: float, m_padded: int) -> float:
     """The lowest strict volume-removal kernel value that may still be the float64 best.
 
     v = 2 P̄ (1 - P̄) = 1/2 - 2 (P̄ - 1/2)^2 falls with |P̄ - 1/2|, and the kernel knows P̄ to
-    e = `_kernel_numbers.volume_p_error`: a pair can beat the kernel's best (deviation d_b) only if
-    its kernel deviation is at most d_b + 2 e. A flat tolerance on v would be far looser near
+    e = `_kernel_numbers.volume_p_error`: a pair can beat the kernel's best (deviation d_b)
+    only if its kernel deviation is at most d_b + 2 e. A flat tolerance on v would be far looser near
     the maximum, where v is flat in P̄: 2 e in P̄ is only ~1e-10 of v there (and a flat 6e-6
     of v let thousands of near-ties through, so their rows were scored again in float64).
     """
-
     d_best = math.sqrt(max(0.5 - best, 0.0) / 2)
     reach = d_best + 2 * _kernel_numbers.volume_p_error(m_padded)
     return 0.5 - 2 * reach * reach
