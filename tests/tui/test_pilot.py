@@ -433,3 +433,42 @@ async def test_a_first_search_that_compiles_says_so(new_session, monkeypatch, co
         await settle(pilot)
         assert app.screen.question is not None
         assert "compiles the search" not in text_of(pilot, "#stopping")
+
+
+async def test_a_ready_next_question_draws_no_busy_line_and_a_slow_one_does(new_session,
+                                                                            monkeypatch) -> None:
+    # A busy line drawn for the few ms an answer takes when its next question is ready (the
+    # lookahead's) cost a whole extra frame of latency: it waits BUSY_AFTER before it is drawn.
+    import time
+
+    session = new_session()
+    session.lookahead = True
+    drawn: list[str] = []
+    real = QuestionScreen._stopping_line
+
+    def spy(self, text, *, failed=False):  # noqa: ANN001, ANN202
+        drawn.append(str(text))
+        real(self, text, failed=failed)
+
+    monkeypatch.setattr(QuestionScreen, "_stopping_line", spy)
+    app = make_app(session)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await pilot.pause(0.4)  # the lookahead starts 0.2 s after the question is drawn
+        assert session.wait_for_lookahead()
+        drawn.clear()
+        await answer(pilot, "1")
+        assert app.screen.question.number == 2 and saved_answers(session) == ["A"]
+        assert not any("Saving" in t or "Choosing" in t for t in drawn), drawn
+        original = session.answer
+
+        def slow(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+            time.sleep(0.6)
+            return original(*args, **kwargs)
+
+        monkeypatch.setattr(session, "answer", slow)
+        await pilot.press("2")
+        await pilot.pause(0.35)
+        assert "Saving your answer B" in text_of(pilot, "#stopping")
+        await settle(pilot)
+        assert app.screen.question.number == 3 and saved_answers(session) == ["A", "B"]

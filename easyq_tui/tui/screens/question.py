@@ -28,6 +28,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.screen import Screen
+from textual.timer import Timer
 from textual.widgets import Footer, Static
 
 from easyq_tui.tui import feedback
@@ -104,6 +105,10 @@ def answer_history(records: Sequence[QueryRecord]) -> tuple[tuple[float, ...], t
 
 FIRST_QUESTION = "Choosing the first question…"
 LOOKAHEAD_AFTER = 0.2
+BUSY_AFTER = 0.1
+"""Seconds a busy line ("Saving your answer…") waits before it is drawn: an answer whose next
+question is ready (the lookahead's) then draws one frame, the question's, not two or three
+(Pilot, Driver, pool 1000, weak, load ~3: 83 -> 15-22 ms from key to question drawn)."""
 """Seconds after a question is shown before the session computes ahead (`look_ahead`)."""
 COMPILING = "(the first run on this machine compiles the search: ~10 s, once)"
 
@@ -208,6 +213,7 @@ class QuestionScreen(OptionsAnswering):
         self.names = tuple(session.scene.feature_names)
         self.busy_text = ""
         """What the screen is doing while busy (kept for the "key not taken" line)."""
+        self._busy_draw: Timer | None = None
 
     def compose(self) -> ComposeResult:
         yield from question_layout()
@@ -224,7 +230,7 @@ class QuestionScreen(OptionsAnswering):
         feedback.mount(self)
         self.session.search_progress = SearchProgress(self)
         self._show_status()
-        self._set_busy(FIRST_QUESTION)
+        self._set_busy(FIRST_QUESTION, now=True)
         self.compute_question()
         self._say_if_compiling()
 
@@ -239,7 +245,7 @@ class QuestionScreen(OptionsAnswering):
 
     def _note_compiling(self) -> None:
         if self.busy and self.busy_text == FIRST_QUESTION:
-            self._set_busy(f"{FIRST_QUESTION} {COMPILING}")
+            self._set_busy(f"{FIRST_QUESTION} {COMPILING}", now=True)
 
     def on_unmount(self) -> None:
         self.session.search_progress = None
@@ -247,6 +253,8 @@ class QuestionScreen(OptionsAnswering):
     def show_search_progress(self, done: int, total: int) -> None:
         """How far the pool search for the next question is (only while it is running)."""
         if self.busy and 0 < done < total:
+            if self._busy_draw is not None:
+                self._draw_busy()
             self.query_one("#question-panel").border_subtitle = (
                 f"{self.busy_text} {100 * done / total:.0f}% of {total:,} pairs searched")
 
@@ -349,6 +357,7 @@ class QuestionScreen(OptionsAnswering):
     def show_question(self, message: QuestionReady) -> None:
         """Display the question the learner chose (or move on to the finish screen)."""
         question = message.question
+        self._cancel_busy_draw()
         if question is None:
             if self.session.finished:
                 self.post_message(SessionFinished(self.session.stop_reason or ""))
@@ -421,6 +430,7 @@ class QuestionScreen(OptionsAnswering):
         """Say what failed and what is saved; the file holds every answer up to the last saved."""
         saving, self.saving = self.saving, None
         self.busy = False
+        self._cancel_busy_draw()
         if saving is not None and self.question is not None:
             # The engine raises before it keeps anything: the question on screen is still open.
             what = {"undo": "The undo was NOT saved: your last answer stays recorded.",
@@ -441,18 +451,37 @@ class QuestionScreen(OptionsAnswering):
 
     # ---- helpers -----------------------------------------------------------------------
 
-    def _set_busy(self, text: str, *, saving: str | None = None) -> None:
-        # Words, not a spinner or a tint: an animation would take the CPU from the learner's
-        # worker, and restyling the panel twice per answer cost ~10 ms of the latency.
+    def _set_busy(self, text: str, *, saving: str | None = None, now: bool = False) -> None:
+        """Busy at once (keys are not taken); the words are drawn after BUSY_AFTER s, or `now`.
+
+        Words, not a spinner or a tint: an animation would take the CPU from the learner's
+        worker, and restyling the panel twice per answer cost ~10 ms of the latency.
+        """
         self.busy = True
         if saving is not None:
             self.saving = saving
         self.busy_text = text
-        self.query_one("#question-panel").border_subtitle = text
-        self._stopping_line(text)
+        self._cancel_busy_draw()
+        if now:
+            self._draw_busy()
+        else:
+            self._busy_draw = self.set_timer(BUSY_AFTER, self._draw_busy)
+
+    def _draw_busy(self) -> None:
+        self._busy_draw = None
+        if self.busy:
+            self.query_one("#question-panel").border_subtitle = self.busy_text
+            self._stopping_line(self.busy_text)
+
+    def _cancel_busy_draw(self) -> None:
+        if self._busy_draw is not None:
+            self._busy_draw.stop()
+            self._busy_draw = None
 
     def _not_taken(self, given: str) -> None:
         """A key (or click) came while busy: it is dropped, and the screen says so."""
+        self._cancel_busy_draw()
+        self.query_one("#question-panel").border_subtitle = self.busy_text
         self._stopping_line(f"{self.busy_text}\n[b]Busy[/b]: {given} not taken — "
                             "wait for the next question.")
 
