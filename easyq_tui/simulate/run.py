@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from easyq_tui import learner, metrics
+from easyq_tui import acquisition, learner, metrics
 from easyq_tui import users as users_mod
 from easyq_tui.posterior import Samples
 from easyq_tui.simulate.continuous import CONTINUOUS_BUDGET, continuous_query
@@ -126,7 +126,10 @@ def run_one(spec: RunSpec) -> AnyRecord:
 
 
 def _warm_up(features: np.ndarray, samples: Samples, config: learner.LearnerConfig) -> None:
-    """One search on 4 trajectories and one posterior update, on a private generator."""
+    """One search on 4 trajectories and one posterior update, on a private generator, with
+    numba's JIT search kernels loaded (a process's first searches would otherwise run on the
+    install's ahead-of-time ones while the JIT loads in the background: `acquisition.row_kernel`)."""
+    acquisition.warm_up(bool(config.weak), sampler=False)
     rng = np.random.default_rng(0)
     learner.choose(samples, features[:4], config, (), rng, stop_value=False)
     psi = features[:1] - features[1:2]
