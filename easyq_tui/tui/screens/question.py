@@ -105,11 +105,12 @@ def answer_history(records: Sequence[QueryRecord]) -> tuple[tuple[float, ...], t
 
 FIRST_QUESTION = "Choosing the first question…"
 LOOKAHEAD_AFTER = 0.2
+"""Seconds after a question is shown before the session computes ahead (`look_ahead`)."""
 BUSY_AFTER = 0.1
 """Seconds a busy line ("Saving your answer…") waits before it is drawn: an answer whose next
-question is ready (the lookahead's) then draws one frame, the question's, not two or three
-(Pilot, Driver, pool 1000, weak, load ~3: 83 -> 15-22 ms from key to question drawn)."""
-"""Seconds after a question is shown before the session computes ahead (`look_ahead`)."""
+question is ready (the lookahead's) then asks for no frame of its own before the question's
+(Pilot, Driver, pool 1000, weak, load ~3: 83 -> 22 ms from key to the question's
+`call_after_refresh`; in a real terminal the gain is small: benchmarks/README.md)."""
 COMPILING = "(the first run on this machine compiles the search: ~10 s, once)"
 
 
