@@ -585,6 +585,7 @@ def _scores(method: str, psi: np.ndarray, w: np.ndarray, delta: float | np.ndarr
 
 
 _JIT_LOADING: set[bool] = set()  # weak or not: loading in the background
+_JIT_LOCK = threading.Lock()
 _JIT_READY: set[bool] = set()  # loaded by `warm_up`
 
 
@@ -604,7 +605,7 @@ def row_kernel(weak: bool, ftype: type) -> tuple[Callable[..., int], int | None]
     if ftype is np.float32 and weak not in _JIT_READY:
         aot = _aot.search_kernels()
         if aot is not None:
-            with _EXECUTOR_LOCK:
+            with _JIT_LOCK:
                 start = weak not in _JIT_LOADING
                 _JIT_LOADING.add(weak)
             if start:
@@ -623,10 +624,12 @@ def search_compiled(weak: bool) -> bool | None:
     on-disk cache for the current source (a fresh install's first search compiles them: 6-9 s
     on a 2-core machine). None: numba's cache could not be read (its private API changed).
     """
-    from easyq_tui import _aot, _kernels
+    from easyq_tui import _aot
 
     if _aot.search_kernels() is not None:
-        return True  # compiled at install
+        return True  # compiled at install: no need to import numba (0.6 s) to ask it
+    from easyq_tui import _kernels
+
     kernel: Any = _kernels.weak_rows if weak else _kernels.strict_rows  # a numba dispatcher
     try:
         # The cached code holds its callees too. An index with entries holds them for this

@@ -129,3 +129,14 @@ print(a.best_pair(rng.normal(size=(50, 4)), rng.normal(size=(100, 4)) * 0.4, 1.0
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                          text=True, timeout=400)
     assert out.returncode == 0 and out.stdout.startswith("("), out.stderr[-2000:]
+
+
+def test_asking_whether_the_search_is_compiled_imports_no_numba() -> None:
+    # The app asks at start, on a thread, while the first question is searched: with the
+    # install's kernels it must not spend 0.6 s of the GIL importing numba.
+    script = ("import sys; from easyq_tui import acquisition as a; "
+              "print(a.search_compiled(True), 'numba' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k != "EASYQ_NO_AOT"}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert out.stdout.split() == ["True", "False"], out.stderr[-2000:]
