@@ -40,5 +40,5 @@ class PrecompileKernels(BuildHookInterface):  # type: ignore[type-arg]
             detail = getattr(e, "stderr", None) or str(e)
             self.app.display_warning(f"easyq: kernels not precompiled: {detail.strip()[-300:]}")
             return
-        self.app.display_info(f"easyq: compiled the search and sampler kernels in "
-                              f"{time.perf_counter() - start:.0f} s (numba's cache)")
+        self.app.display_info(f"easyq: compiled the search (ahead of time) and numba's cache "
+                              f"in {time.perf_counter() - start:.0f} s")
