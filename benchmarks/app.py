@@ -228,18 +228,23 @@ class _Tmux:
     def close(self) -> None:
         self("kill-server")
 
+    def start(self, argv: list[str], env: dict[str, str]) -> float:
+        """Run `argv` (with `env`) in a new session's pane; the perf_counter time just before."""
+        import shlex
+
+        settings = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
+        t0 = time.perf_counter()
+        self("-f", "/dev/null", "new-session", "-d", "-s", "bench", "-x", str(TERMINAL_SIZE[0]),
+             "-y", str(TERMINAL_SIZE[1]), f"env {settings} {shlex.join(argv)}; sleep 30")
+        return t0
+
 
 def _terminal_session(folder: Path, answers: int, argv: list[str], env: dict[str, str],
                       read_s: float = 0.3) -> list[float]:
     """Run `argv` in tmux; send `answers` + 1 keys, each `read_s` after its question showed;
     each key's latency (s) after the warm-up one."""
-    import shlex
-
     tmux = _Tmux(folder)
-    settings = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
-    command = f"env {settings} " + " ".join(shlex.quote(a) for a in argv)
-    tmux("-f", "/dev/null", "new-session", "-d", "-s", "bench", "-x", str(TERMINAL_SIZE[0]),
-         "-y", str(TERMINAL_SIZE[1]), command + "; sleep 30")
+    tmux.start(argv, env)
     try:
         tmux.wait_for("Question 1 —", timeout=900)
         latencies = []
@@ -259,13 +264,8 @@ def _terminal_session(folder: Path, answers: int, argv: list[str], env: dict[str
 
 def _first_question_s(folder: Path, argv: list[str], env: dict[str, str]) -> float:
     """Seconds from starting `argv` in tmux to its first question on the screen."""
-    import shlex
-
     tmux = _Tmux(folder)
-    settings = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
-    t0 = time.perf_counter()
-    tmux("-f", "/dev/null", "new-session", "-d", "-s", "bench", "-x", str(TERMINAL_SIZE[0]),
-         "-y", str(TERMINAL_SIZE[1]), f"env {settings} " + shlex.join(argv) + "; sleep 30")
+    t0 = tmux.start(argv, env)
     try:
         return tmux.wait_for("Question 1 —", timeout=900) - t0
     finally:
@@ -368,10 +368,11 @@ def terminal_latency(answers: int = TERMINAL_ANSWERS) -> dict[str, Any]:
         load_pool(DEFAULT_SCENE, LARGE_POOL, 0)
         large = [easyq, "run", *base_flags, "--pool", str(LARGE_POOL), "--port", str(_free_port()),
                  "--session", str(folder / "large.json")]
+        stats = stats_ms(_terminal_session(folder, LARGE_ANSWERS, large, run_env,
+                                           read_s=LARGE_READ_S))
         out["installed_pool_4000"] = {
-            "pool": LARGE_POOL, "reading_s": LARGE_READ_S, "target_ms": LARGE_TARGET_MS,
-            **stats_ms(_terminal_session(folder, LARGE_ANSWERS, large, run_env,
-                                         read_s=LARGE_READ_S))}
+            "pool": LARGE_POOL, "reading_s": LARGE_READ_S, **stats, "target_ms": LARGE_TARGET_MS,
+            "target_met": stats["median_ms"] <= LARGE_TARGET_MS}
         timings = folder / "timings.json"
         # The instrumented child imports this module from the checkout the bench runs from.
         checkout = str(Path(__file__).resolve().parents[1])
