@@ -22,6 +22,7 @@ import importlib.util
 import json
 import os
 from collections.abc import Callable
+from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,8 @@ def build(folder: Path = HERE) -> Path:
 
     from easyq_tui import _kernels
 
+    stamp_file = folder / f"{MODULE}.json"
+    stamp_file.unlink(missing_ok=True)  # a build that fails leaves no stamp to trust
     cc: Any = pycc.CC(MODULE)  # type: ignore[attr-defined, no-untyped-call]
     cc.output_dir = str(folder)
     cc.target_cpu = "host"  # the SIMD width the JIT would use; the stamp pins the CPU
@@ -64,8 +67,8 @@ def build(folder: Path = HERE) -> Path:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # pycc's pending deprecation: the JIT stays the fallback
         cc.compile()
-    (folder / f"{MODULE}.json").write_text(json.dumps(stamp()))
-    return next(folder.glob(f"{MODULE}*.so"))
+    stamp_file.write_text(json.dumps(stamp()))
+    return folder / (MODULE + EXTENSION_SUFFIXES[0])
 
 
 def search_kernels() -> dict[str, Callable[..., int]] | None:
@@ -77,9 +80,9 @@ def search_kernels() -> dict[str, Callable[..., int]] | None:
     if not os.environ.get("EASYQ_NO_AOT") and STAMP.exists():
         try:
             matches = json.loads(STAMP.read_text()) == stamp()
-            paths = sorted(HERE.glob(f"{MODULE}*.so"))
-            if matches and paths:
-                spec = importlib.util.spec_from_file_location(f"easyq_tui.{MODULE}", paths[0])
+            path = HERE / (MODULE + EXTENSION_SUFFIXES[0])  # this Python's build of it
+            if matches and path.exists():
+                spec = importlib.util.spec_from_file_location(f"easyq_tui.{MODULE}", path)
                 if spec is not None and spec.loader is not None:
                     module = importlib.util.module_from_spec(spec)
                     spec.loader.exec_module(module)
