@@ -414,6 +414,13 @@ class LoopSession:
                 self._question = self._ask(len(self.records) + 1)
             return self._question
 
+    @property
+    def question_ready(self) -> bool:
+        """Whether `next_question` returns at once: computed already (e.g. by the lookahead's
+        branch of the last answer), or none is left to ask."""
+        with self._lock:
+            return self._question is not None or self.finished or self.exhausted
+
     # ---- lookahead ------------------------------------------------------------------------
 
     def look_ahead(self) -> None:

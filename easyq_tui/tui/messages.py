@@ -47,6 +47,9 @@ class QuestionReady(Message):
     """Expected information (bits) of every answered question, in order."""
     costs: tuple[float, ...]
     """The cost c(Q) of every answered question, in order."""
+    saved: QueryRecord | None = None
+    """The answer just saved, when its next question was ready at once (the lookahead's): one
+    message, so both show in one frame instead of `AnswerRecorded`'s frame and then this one's."""
 
 
 @dataclass

@@ -89,6 +89,11 @@ class SessionView(Protocol):
 
     def next_question(self) -> Question | None: ...
 
+    @property
+    def question_ready(self) -> bool:
+        """Whether `next_question` returns at once (computed already, or none left)."""
+        ...
+
     def look_ahead(self) -> None:
         """Start computing each answer's update and next question in the background."""
         ...

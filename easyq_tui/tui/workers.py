@@ -23,6 +23,7 @@ from easyq_tui.tui.messages import LearnerFailed, QuestionReady
 
 if TYPE_CHECKING:
     from easyq_tui.engine import Belief, Question
+    from easyq_tui.session import QueryRecord
     from easyq_tui.tui.protocols import SessionView
 
 T = TypeVar("T")
@@ -93,8 +94,9 @@ def guarded(node: MessagePump, job: Callable[[], None]) -> None:
         node.post_message(LearnerFailed(str(exc) or type(exc).__name__))
 
 
-def ask_next(session: SessionView) -> QuestionReady:
-    """Choose the question to ask now (cancellable) and the belief of its learner.
+def ask_next(session: SessionView, saved: QueryRecord | None = None) -> QuestionReady:
+    """Choose the question to ask now (cancellable) and the belief of its learner; `saved`:
+    the answer just saved, shown with it (`QuestionReady.saved`).
 
     Runs inside a worker; the question is the session's cached one, so a resumed session
     asks the same question it would have asked.
@@ -110,7 +112,7 @@ def ask_next(session: SessionView) -> QuestionReady:
     question, belief = wait_cancellable(search)
     records = session.records
     return QuestionReady(question, belief, tuple(float(r.info_gain) for r in records),
-                         tuple(float(r.cost) for r in records))
+                         tuple(float(r.cost) for r in records), saved)
 
 
 _warming = threading.Lock()

@@ -18,6 +18,9 @@ async def settle(pilot: Pilot[Any]) -> None:
         await app.workers.wait_for_complete()
         await pilot.pause()
         if not any(w.is_running for w in app.workers):
+            # the belief panel follows its question's frame (question.BELIEF_AFTER)
+            while getattr(app.screen, "belief_draw", None) is not None:
+                await pilot.pause(0.01)
             return
     raise AssertionError("workers never settled")
 

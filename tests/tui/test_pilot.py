@@ -392,7 +392,7 @@ async def test_quit_does_not_wait_for_a_long_search(sessions_dir) -> None:
                                  sessions_dir / "big.json")
     app = make_app(session)
     async with app.run_test(size=SIZE) as pilot:
-        for _ in range(100):
+        for _ in range(500):  # the search starts once the pool is loaded: ~0.1 s, more on a busy machine
             if any(t.name == "easyq-search" for t in threading.enumerate()):
                 break
             await pilot.pause(0.01)
@@ -472,3 +472,34 @@ async def test_a_ready_next_question_draws_no_busy_line_and_a_slow_one_does(new_
         assert "Saving your answer B" in text_of(pilot, "#stopping")
         await settle(pilot)
         assert app.screen.question.number == 3 and saved_answers(session) == ["A", "B"]
+
+
+async def test_an_answer_whose_next_question_is_ready_comes_with_it(new_session) -> None:
+    # The lookahead's next question and the saved answer come in one message (one frame);
+    # a next question still to compute follows the answer's own message, as before.
+    from easyq_tui.tui.messages import AnswerRecorded, QuestionReady
+
+    for ready in (True, False):
+        session = new_session()
+        session.lookahead = ready
+        messages: list[object] = []
+        app = make_app(session)
+        async with app.run_test(size=SIZE, message_hook=messages.append) as pilot:
+            await settle(pilot)
+            await pilot.pause(0.4)  # the lookahead starts 0.2 s after the question is drawn
+            assert session.wait_for_lookahead() is ready
+            messages.clear()
+            await answer(pilot, "1")
+            screen = app.screen
+            assert screen.question.number == 2 and saved_answers(session) == ["A"]
+            distinct = {id(m): m for m in messages}.values()  # a message bubbles: seen twice
+            recorded = [m for m in distinct if isinstance(m, AnswerRecorded)]
+            shown = [m for m in distinct if isinstance(m, QuestionReady)]
+            assert len(shown) == 1 and shown[0].question.number == 2
+            if ready:
+                assert not recorded and shown[0].saved is session.records[0]
+            else:
+                assert len(recorded) == 1 and shown[0].saved is None
+            assert screen.saving is None  # the save was taken as done either way
+            assert screen.query_one("#belief").border_subtitle == "after 1 answer"
+            assert "Saving" not in text_of(pilot, "#stopping")

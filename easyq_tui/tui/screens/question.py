@@ -52,7 +52,7 @@ from easyq_tui.tui.screens.options_answer import (
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
 from easyq_tui.tui.widgets.options_table import OptionsTable, RankingLine
-from easyq_tui.tui.workers import LEARNER, guarded
+from easyq_tui.tui.workers import LEARNER, ask_next, guarded
 
 if TYPE_CHECKING:
     from easyq_tui.engine import Question
@@ -111,6 +111,10 @@ BUSY_AFTER = 0.1
 question is ready (the lookahead's) then asks for no frame of its own before the question's
 (Pilot, Driver, pool 1000, weak, load ~3: 83 -> 22 ms from key to the question's
 `call_after_refresh`; in a real terminal the gain is small: benchmarks/README.md)."""
+BELIEF_AFTER = 0.02
+"""Seconds after a question before its belief panel and plot of bits update: after the
+question's frame (Textual draws at most every 1/60 s), so the question, which the person waits
+for, is drawn without their ~25 ms of rendering (benchmarks/README.md)."""
 COMPILING = "(the first run on this machine compiles the search: ~10 s, once)"
 
 
@@ -215,6 +219,8 @@ class QuestionScreen(OptionsAnswering):
         self.busy_text = ""
         """What the screen is doing while busy (kept for the "key not taken" line)."""
         self._busy_draw: Timer | None = None
+        self.belief_draw: Timer | None = None
+        """The shown question's belief and plot, pending until its frame is drawn (BELIEF_AFTER)."""
 
     def compose(self) -> ComposeResult:
         yield from question_layout()
@@ -315,6 +321,11 @@ class QuestionScreen(OptionsAnswering):
         def job() -> None:
             record = self.session.answer(answer, seconds)  # a pair's word
             record = feedback.judge_answer(self.session, record)
+            if self.session.question_ready:
+                # The lookahead's question: the saved answer and it in one message, so one
+                # frame (two cost ~20 ms of the key-to-question latency: benchmarks/README.md).
+                self.post_message(ask_next(self.session, saved=record))
+                return
             self.post_message(AnswerRecorded(record))
             self._post_question()
 
@@ -359,6 +370,8 @@ class QuestionScreen(OptionsAnswering):
         """Display the question the learner chose (or move on to the finish screen)."""
         question = message.question
         self._cancel_busy_draw()
+        if message.saved is not None:
+            self._answer_saved(message.saved)
         if question is None:
             if self.session.finished:
                 self.post_message(SessionFinished(self.session.stop_reason or ""))
@@ -379,12 +392,9 @@ class QuestionScreen(OptionsAnswering):
             self.query_one(FeatureTable).show(self.names, question.features_a,
                                               question.features_b)
         self.query_one("#prediction", Static).update(prediction_text(question), layout=False)
-        self.query_one(BeliefPanel).show(self.names, message.belief)
-        n = message.belief.n_answers
-        self.query_one("#belief").border_subtitle = (
-            f"after {n} answer{'s' if n != 1 else ''}" if n else "prior: no answers yet"
-        ) + (", updated once per batch" if question.batch is not None else "")
-        self.query_one(InfoHistory).show(message.history, message.costs)
+        if self.belief_draw is not None:
+            self.belief_draw.stop()  # its question's belief is superseded by this one's
+        self.belief_draw = self.set_timer(BELIEF_AFTER, lambda: self._show_belief(message))
         self.query_one(StoppingPanel).show(
             question.info_gain, question.cost, question.stop_value, question.worth_asking
         )
@@ -402,11 +412,23 @@ class QuestionScreen(OptionsAnswering):
         # the cores from drawing them (measured: 405 ms from key to question instead of 257).
         self.set_timer(LOOKAHEAD_AFTER, self.session.look_ahead)
 
+    def _show_belief(self, message: QuestionReady) -> None:
+        """The belief and the plot of bits, drawn in the frame after the question's (until
+        then the panel shows the belief before the answer, titled with its answer count)."""
+        self.belief_draw = None
+        question = message.question
+        self.query_one(BeliefPanel).show(self.names, message.belief)
+        n = message.belief.n_answers
+        self.query_one("#belief").border_subtitle = (
+            f"after {n} answer{'s' if n != 1 else ''}" if n else "prior: no answers yet"
+        ) + (", updated once per batch" if question is not None and question.batch is not None
+             else "")
+        self.query_one(InfoHistory).show(message.history, message.costs)
+
     @on(AnswerRecorded)
     def answer_saved(self, message: AnswerRecorded) -> None:
         """The answer is on disk: say so (the next question follows from the same worker)."""
-        self.saving = None
-        feedback.answer_saved(self, message.record)
+        self._answer_saved(message.record)
         place = self.question.batch if self.question is not None else None
         following = ("Next: the batch's next question (no update until its last answer)"
                      if place is not None and not place.last else "Choosing the next question")
@@ -451,6 +473,10 @@ class QuestionScreen(OptionsAnswering):
         self.notify(message.error, title="Could not continue", severity="error", timeout=10)
 
     # ---- helpers -----------------------------------------------------------------------
+
+    def _answer_saved(self, record: QueryRecord) -> None:
+        self.saving = None
+        feedback.answer_saved(self, record)
 
     def _set_busy(self, text: str, *, saving: str | None = None, now: bool = False) -> None:
         """Busy at once (keys are not taken); the words are drawn after BUSY_AFTER s, or `now`.
