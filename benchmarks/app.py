@@ -225,6 +225,16 @@ class _Tmux:
             time.sleep(POLL_S)
         raise TimeoutError(f"never saw {text!r} on the screen:\n{self.screen()}")
 
+    def wait_exit(self, timeout: float = 30.0) -> None:
+        """Wait until the pane's command has ended (the pane's shell runs its `sleep`)."""
+        deadline = time.perf_counter() + timeout
+        while time.perf_counter() < deadline:
+            if self("display-message", "-p", "-t", "bench", "#{pane_current_command}").strip() \
+                    == "sleep":
+                return
+            time.sleep(0.1)
+        raise TimeoutError(f"the command did not end:\n{self.screen()}")
+
     def close(self) -> None:
         self("kill-server")
 
@@ -267,7 +277,11 @@ def _first_question_s(folder: Path, argv: list[str], env: dict[str, str]) -> flo
     tmux = _Tmux(folder)
     t0 = tmux.start(argv, env)
     try:
-        return tmux.wait_for("Question 1 —", timeout=900) - t0
+        seconds = tmux.wait_for("Question 1 —", timeout=900) - t0
+        # quit, so that no process of this run shares the machine with the next run
+        tmux("send-keys", "-t", "bench", "q")
+        tmux.wait_exit()
+        return seconds
     finally:
         tmux.close()
 

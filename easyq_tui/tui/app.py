@@ -13,6 +13,9 @@ never call each other directly: the app drives the `Viewer` facade from its own 
 from __future__ import annotations
 
 import asyncio
+import os
+import threading
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -49,6 +52,10 @@ if TYPE_CHECKING:
     from easyq_tui.session.records import ProbWord
     from easyq_tui.tui.protocols import SessionView, ViewerFacade
     from easyq_tui.vocab import AnswerWord
+
+
+EXIT_STUCK_S = 5.0
+"""Seconds a signal's quit may take before the process ends without it (`_exit_if_stuck`)."""
 
 
 @dataclass(frozen=True)
@@ -154,11 +161,32 @@ class EasyqApp(App[int]):
                 if screen.saving is None or not any(w.is_running for w in running):
                     break
                 await asyncio.sleep(0.01)
+        if code > 128:  # a signal's
+            threading.Thread(target=self._exit_if_stuck, args=(code,), name="easyq-exit",
+                             daemon=True).start()
         self.exit(code)
 
     def _on_signal(self, sig: int) -> None:
         """SIGTERM / SIGHUP: quit as `q` does (the terminal is restored), exit code 128 + sig."""
         self.run_worker(self._quit(128 + int(sig)), group="quit", exclusive=True)
+
+    def _exit_if_stuck(self, code: int) -> None:
+        """End the process if quitting has not, EXIT_STUCK_S after a signal asked it to.
+
+        When the terminal itself is gone (its tmux server killed, an ssh connection dropped:
+        SIGHUP), Textual's shutdown blocks for ever writing the terminal's restore to it, and
+        the process stayed, with its threads (seen: a dozen left by a benchmark). Every answer
+        is on disk by now (`_quit` waits for a save under way), so the session is closed as a
+        normal exit closes it and the process ends.
+        """
+        time.sleep(EXIT_STUCK_S)
+        if self.session is not None:
+            # not for ever either: a search under way holds the session's lock (the file's
+            # lock goes with the process anyway)
+            closer = threading.Thread(target=self.session.close, daemon=True)
+            closer.start()
+            closer.join(2.0)
+        os._exit(code)
 
     # ---- screens -----------------------------------------------------------------------
 

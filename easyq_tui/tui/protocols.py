@@ -89,6 +89,10 @@ class SessionView(Protocol):
 
     def next_question(self) -> Question | None: ...
 
+    def close(self) -> bool:
+        """Release the file (deleted if nothing was recorded); True if deleted."""
+        ...
+
     @property
     def question_ready(self) -> bool:
         """Whether `next_question` returns at once (computed already, or none left)."""

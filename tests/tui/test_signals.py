@@ -11,6 +11,7 @@ import re
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
@@ -51,3 +52,35 @@ def test_a_signal_quits_and_restores_the_terminal(terminal: Terminal, easyq_env,
     assert "Question 2" not in screen  # the app's frame is gone with its alternate screen
     assert "1 answer saved in" in screen
     assert answers_on_disk(path) == ["B"]
+
+
+def test_the_process_ends_when_its_terminal_is_gone(terminal: Terminal, easyq_env,
+                                                    sessions_dir) -> None:
+    # The tmux server killed (as an ssh connection dropped): the pane's processes get SIGHUP
+    # with no terminal left to restore, and Textual's shutdown blocked writing to it, so
+    # `easyq run` stayed for ever (a benchmark left a dozen of them running).
+    from easyq_tui.tui.app import EXIT_STUCK_S
+
+    path = sessions_dir / "orphan.json"
+    command = easyq_command(easyq_env, "run", *TINY_FLAGS, "--session", str(path))
+    terminal.start(f"{command}; sleep 60")  # the shell stays: easyq is its child
+    terminal.wait_question(1)
+    terminal.keys("1")
+    terminal.wait_question(2)
+    pid = easyq_pid(terminal)
+    terminal.close()
+
+    def running() -> bool:  # a zombie has ended, only not yet been reaped by its parent
+        try:
+            return "State:\tZ" not in Path(f"/proc/{pid}/status").read_text()
+        except OSError:
+            return False
+
+    deadline = time.monotonic() + EXIT_STUCK_S + 15
+    while running() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    stayed = running()
+    if stayed:
+        os.kill(pid, signal.SIGKILL)
+    assert not stayed, "easyq run outlived its terminal"
+    assert answers_on_disk(path) == ["A"]
