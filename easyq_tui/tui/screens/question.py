@@ -114,7 +114,7 @@ question is ready (the lookahead's) then asks for no frame of its own before the
 BELIEF_AFTER = 0.02
 """Seconds after a question before its belief panel and plot of bits update: after the
 question's frame (Textual draws at most every 1/60 s), so the question, which the person waits
-for, is drawn without their ~25 ms of rendering (benchmarks/README.md)."""
+for, is drawn without their ~30 ms of rendering (benchmarks/README.md)."""
 COMPILING = "(the first run on this machine compiles the search: ~10 s, once)"
 
 
