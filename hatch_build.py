@@ -7,8 +7,9 @@ environment, so numba's on-disk cache (`easyq_tui/__pycache__`, or NUMBA_CACHE_D
 them when `easyq run` starts, and compiles the search kernels ahead of time (`easyq_tui/_aot.py`:
 a process's first search without loading numba's JIT, which takes ~1.8 s even from its cache).
 Both are used only for the same source file and CPU (numba's cache also for its own version),
-and recompiled otherwise, so this can make a first question faster but never different. A wheel (not editable) would carry the cache of its build folder, which
-numba does not look at: only editable installs compile here. EASYQ_NO_PRECOMPILE=1 skips it.
+and recompiled otherwise, so this can make a first question faster but never different. A
+wheel (not editable) would carry the cache of its build folder, which numba does not look at:
+only editable installs compile here. EASYQ_NO_PRECOMPILE=1 skips it.
 """
 
 from __future__ import annotations
