@@ -61,26 +61,41 @@ def leaves(r: np.ndarray, size: int) -> list[np.ndarray]:
     return out
 
 
+def answer_entropy(x: np.ndarray, delta: float) -> np.ndarray:
+    """H (nats) of the person's answer at reward difference x: strict if delta is 0, else weak."""
+    if delta == 0.0:
+        p = _sigmoid(x)
+        strict: np.ndarray = _xlogx(p) + _xlogx(1 - p)
+        return strict
+    pa, pb, pe = _weak_probs(x, delta)
+    weak: np.ndarray = _xlogx(pa) + _xlogx(pb) + _xlogx(pe)
+    return weak
+
+
+def person_floor(lo: np.ndarray, hi: np.ndarray, delta: float) -> np.ndarray:
+    """The smallest answer entropy over x in [lo, hi], elementwise: at an end, or at 0 if the
+    interval holds it (the weak H can dip there; the strict H peaks there, so it changes
+    nothing)."""
+    ends = np.minimum(answer_entropy(lo, delta), answer_entropy(hi, delta))
+    at_zero = float(answer_entropy(np.zeros(1), delta)[0])
+    floor: np.ndarray = np.where((lo <= 0) & (hi >= 0), np.minimum(ends, at_zero), ends)
+    return floor
+
+
 def upper_bounds(r: np.ndarray, groups: list[np.ndarray], delta: float) -> np.ndarray:
     """(L, L) bounds (nats) on the information gain of any pair of leaves (a, b)."""
     rmin = np.array([r[g].min(axis=0) for g in groups])
     rmax = np.array([r[g].max(axis=0) for g in groups])
     lo = rmin[:, None, :] - rmax[None, :, :]
     hi = rmax[:, None, :] - rmin[None, :, :]
+    person = person_floor(lo, hi, delta).mean(axis=-1)
     if delta == 0.0:
-        p_lo, p_hi = _sigmoid(lo), _sigmoid(hi)
-        h_lo, h_hi = _xlogx(p_lo) + _xlogx(1 - p_lo), _xlogx(p_hi) + _xlogx(1 - p_hi)
-        person = np.minimum(h_lo, h_hi).mean(axis=-1)
-        m_lo, m_hi = p_lo.mean(axis=-1), p_hi.mean(axis=-1)
+        m_lo, m_hi = _sigmoid(lo).mean(axis=-1), _sigmoid(hi).mean(axis=-1)
         answer = np.where((m_lo <= 0.5) & (m_hi >= 0.5), np.log(2.0),
                           np.maximum(_xlogx(m_lo) + _xlogx(1 - m_lo),
                                      _xlogx(m_hi) + _xlogx(1 - m_hi)))
     else:
         at_lo, at_hi = _weak_probs(lo, delta), _weak_probs(hi, delta)
-        h_lo, h_hi = (sum(_xlogx(p) for p in at) for at in (at_lo, at_hi))
-        h_zero = float(sum(_xlogx(p) for p in _weak_probs(np.zeros(1), delta))[0])
-        smallest = np.minimum(h_lo, h_hi)
-        person = np.where((lo <= 0) & (hi >= 0), np.minimum(smallest, h_zero), smallest).mean(-1)
         # P_A rises with x, P_B falls; P_E's range from theirs: each term's largest -p log p
         pa = (at_lo[0].mean(-1), at_hi[0].mean(-1))
         pb = (at_hi[1].mean(-1), at_lo[1].mean(-1))
@@ -109,17 +124,15 @@ def scored_fraction(features: np.ndarray, w: np.ndarray, delta: float, size: int
     return float(pairs[keep].sum() / pairs.sum())
 
 
-def _driver_posteriors(n: int, stages: tuple[int, ...], delta: float) -> dict[int, np.ndarray]:
-    """Driver's pool (normalised) and the learner's samples after each stage's answers."""
+def _driver_posteriors(features: np.ndarray, stages: tuple[int, ...]) -> dict[int, np.ndarray]:
+    """The strict learner's samples on `features` after each stage's simulated answers."""
     import easyq_tui as eq
-    from easyq_tui.pool import load_pool
 
-    features = load_pool("driver", n, 0).features
     rng = np.random.default_rng(1)
     true_w = rng.standard_normal(features.shape[1])
-    true_w /= np.linalg.norm(true_w)
-    learner = eq.Learner(features, query_type="weak" if delta else "strict", delta=delta or 1.0,
-                         feature_std=np.ones(features.shape[1]), seed=3)
+    true_w = true_w / float(np.linalg.norm(true_w))
+    learner = eq.Learner(features, query_type="strict", feature_std=np.ones(features.shape[1]),
+                         seed=3)
     out = {}
     for k in range(max(stages) + 1):
         question = learner.next_question()
@@ -147,7 +160,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     stages = (0, 10) if quick else (0, 3, 10, 20, 30)
     for n in pools:
         features = load_pool("driver", n, 0).features
-        posteriors = _driver_posteriors(n, stages, 0.0)
+        posteriors = _driver_posteriors(features, stages)
         out["driver"][str(n)] = {str(k): {str(s): scored_fraction(features, w_k, 0.0, s)
                                           for s in LEAVES}
                                  for k, w_k in posteriors.items()}
