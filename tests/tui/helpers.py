@@ -25,6 +25,15 @@ async def settle(pilot: Pilot[Any]) -> None:
     raise AssertionError("workers never settled")
 
 
+async def until(pilot: Pilot[Any], condition: Any, seconds: float = 0.8) -> bool:
+    """Let the app run until `condition()` holds, at most `seconds`; whether it held."""
+    for _ in range(int(seconds / 0.01)):
+        if condition():
+            return True
+        await pilot.pause(0.01)
+    return bool(condition())
+
+
 def text_of(pilot: Pilot[Any], selector: str) -> str:
     """The plain text a widget of the current screen shows, as drawn (lines joined by newlines)."""
     region = pilot.app.screen.query_one(selector).region

@@ -19,7 +19,7 @@ from easyq_tui.tui.screens.question import (
 from easyq_tui.tui.screens.replay import NO_ANSWERS, ReplayScreen
 from easyq_tui.tui.widgets.stopping import stopping_text
 from easyq_tui.viewer import Viewer
-from tests.tui.helpers import footer_keys, save_threads, screen_text, settle, text_of
+from tests.tui.helpers import footer_keys, save_threads, screen_text, settle, text_of, until
 
 SIZE = (100, 30)
 
@@ -468,10 +468,29 @@ async def test_a_ready_next_question_draws_no_busy_line_and_a_slow_one_does(new_
 
         monkeypatch.setattr(session, "answer", slow)
         await pilot.press("2")
-        await pilot.pause(0.35)
-        assert "Saving your answer B" in text_of(pilot, "#stopping")
+        assert await until(pilot, lambda: "Saving your answer B" in text_of(pilot, "#stopping"))
         await settle(pilot)
         assert app.screen.question.number == 3 and saved_answers(session) == ["A", "B"]
+        # A slow next question: the header counts the saved answer at once, and shows no
+        # numbers of the question just answered.
+        monkeypatch.setattr(session, "answer", original)
+        await pilot.pause(0.4)
+        session.wait_for_lookahead()
+        choose = session.next_question
+
+        def slow_question(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+            time.sleep(1.0)
+            return choose(*args, **kwargs)
+
+        monkeypatch.setattr(type(session), "question_ready", property(lambda self: False))
+        monkeypatch.setattr(session, "next_question", slow_question)
+        await pilot.press("1")
+        assert await until(pilot, lambda: "choosing" in text_of(pilot, "#progress"))
+        assert saved_answers(session) == ["A", "B", "A"]
+        assert text_of(pilot, "#progress").strip() == "3 answered · choosing the next question…"
+        await settle(pilot)
+        assert app.screen.question.number == 4
+        assert text_of(pilot, "#progress").strip().startswith("3 answered · best question ")
 
 
 async def test_an_answer_whose_next_question_is_ready_comes_with_it(new_session) -> None:

@@ -61,6 +61,13 @@ def progress_text(answered: int, bits_now: float, remaining: Remaining, skipped:
             f"{remaining_text(remaining)}")
 
 
+def waiting_text(answered: int, skipped: int = 0) -> str:
+    """The header line between an answer's save and the next question: the new count, no
+    numbers of a question that is no longer on screen."""
+    skips = f" ({skipped} can't tell)" if skipped else ""
+    return f"{answered} answered{skips} · choosing the next question…"
+
+
 def focus_text(name: str, learned: bool) -> str:
     """The line naming the feature a question is mostly about (Rich markup).
 
@@ -99,6 +106,9 @@ class ProgressHeader(Static):
 
     def show(self, answered: int, bits_now: float, remaining: Remaining, skipped: int = 0) -> None:
         self.update(progress_text(answered, bits_now, remaining, skipped), layout=False)
+
+    def waiting(self, answered: int, skipped: int = 0) -> None:
+        self.update(waiting_text(answered, skipped), layout=False)
 
 
 class FocusLine(Static):
