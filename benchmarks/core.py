@@ -200,7 +200,11 @@ def compile_seconds() -> dict[str, Any]:
 
 def scaling(w: np.ndarray, pools: tuple[int, ...], quick: bool) -> dict[str, Any]:
     """best_pair strict and weak (delta = 1) over pools of N random trajectories: medians (ms),
-    interleaved, 5 / 3 / 3 / 3 runs at N = 1000 / 2000 / 4000 / 10,000 (1 with `quick`)."""
+    interleaved, 5 / 3 / 3 / 3 runs at N = 1000 / 2000 / 4000 / 10,000 (1 with `quick`).
+
+    Also volume removal, strict and weak: it computes only the answer's probabilities of every
+    (pair, sample) term (one division per term strict, two weak), no entropy, so it is a floor
+    that an exact information gain scoring every pair cannot go below (`*_volume_ms`)."""
     from easyq_tui.acquisition import best_pair
 
     out: dict[str, Any] = {}
@@ -208,11 +212,13 @@ def scaling(w: np.ndarray, pools: tuple[int, ...], quick: bool) -> dict[str, Any
     for n in pools:
         f = rng.standard_normal((n, w.shape[1]))
         runs = 1 if quick else (5 if n <= 1000 else 3)
-        times: dict[str, list[float]] = {"strict": [], "weak": []}
+        kinds = (("strict", 0.0, "information"), ("weak", 1.0, "information"),
+                 ("strict_volume", 0.0, "volume"), ("weak_volume", 1.0, "volume"))
+        times: dict[str, list[float]] = {kind: [] for kind, _, _ in kinds}
         for _ in range(runs):
-            for kind, delta in (("strict", 0.0), ("weak", 1.0)):
+            for kind, delta, method in kinds:
                 t = time.perf_counter()
-                best_pair(f, w, delta)
+                best_pair(f, w, delta, method=method)
                 times[kind].append((time.perf_counter() - t) * 1e3)
         out[str(n)] = {"pairs": n * (n - 1) // 2, "runs": runs,
                        **{f"{k}_ms": float(np.median(v)) for k, v in times.items()},
