@@ -295,7 +295,7 @@ class QuestionPanel:
         feature = names[focus] if shown and focus is not None else None
         g["moments"].content = moments_text(shown, feature)
         g["moments"].visible = g["moment"].visible = bool(shown)
-        g["time"]._marks = _marks(shown)
+        g["time"]._marks = _marks(shown, float(g["time"].max))
 
     def buttons(self, *, show: bool, offered: Sequence[str], answered: bool) -> None:
         """Show the answers a question offers (keys of BUTTONS); disabled once answered."""
@@ -314,10 +314,25 @@ class QuestionPanel:
         self.handles["play"].value = bool(playing)
 
 
-def _marks(moments: Sequence[float]) -> tuple[Any, ...] | None:
-    """viser's slider marks (its private `_marks` prop; viser is pinned to 1.1) at the moments."""
+LABEL_GAP = 0.25
+"""A mark's time is written under it only this far (a fraction of the slider's range) from every
+other written one: the slider is ~60 px wide in the panel, and "1.2" and "1.4" 0.2 s apart on a
+1.5 s slider were drawn over each other ("1.21.4"). Unwritten marks keep their dot; the panel's
+text lists every moment."""
+
+
+def _marks(moments: Sequence[float], duration: float) -> tuple[Any, ...] | None:
+    """viser's slider marks (its private `_marks` prop; viser is pinned to 1.1) at the moments,
+    most important first; each labelled with its time unless a more important label is near."""
     if not moments:
         return None
     from viser._messages import GuiSliderMark
 
-    return tuple(GuiSliderMark(value=round(float(t), 2), label=f"{t:.1f}") for t in moments)
+    labelled: list[float] = []
+    marks = []
+    for t in moments:
+        free = all(abs(t - u) >= LABEL_GAP * duration for u in labelled)
+        if free:
+            labelled.append(t)
+        marks.append(GuiSliderMark(value=round(float(t), 2), label=f"{t:.1f}" if free else None))
+    return tuple(marks)

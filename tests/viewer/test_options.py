@@ -164,6 +164,7 @@ def test_key_moments_are_marked_on_the_slider_and_the_button_jumps_there(lds, ld
     assert expected and viewer.moments == pytest.approx(expected)
     marks = viewer.gui["time"]._marks
     assert [m.value for m in marks] == pytest.approx([round(t, 2) for t in expected])
+    assert marks[0].label == f"{expected[0]:.1f}"  # the most important one is always written
     assert viewer.gui["moment"].visible and "bead 1 off its marker" in viewer.gui["moments"].content
     viewer.set_playing(True)
     client = FakeClient(viewer.url)
@@ -216,3 +217,17 @@ def test_the_apps_link_shows_k_options_on_its_thread_and_reports_a_failure(lds, 
     assert made_on == ["easyq-viewer"] and len(lds_viewer._tracks) == 3
     assert "Question 5" in lds_viewer.gui["title"].content and lds_viewer.moments
     assert len(owner.failed) == 1 and "2 to 4 options" in owner.failed[0]
+
+
+def test_slider_labels_do_not_overlap() -> None:
+    # Fetch's key moments 1.4, 0.7 and 1.2 s on a 1.49 s slider were drawn "0.7 1.21.4".
+    from easyq_tui.viewer.panel import LABEL_GAP, _marks
+
+    marks = _marks((1.4, 0.7, 1.2), 1.49)
+    assert [m.value for m in marks] == [1.4, 0.7, 1.2]
+    assert [m.label for m in marks] == ["1.4", "0.7", None]
+    labelled = [m.value for m in marks if m.label]
+    gaps = [abs(a - b) for i, a in enumerate(labelled) for b in labelled[i + 1:]]
+    assert min(gaps) >= LABEL_GAP * 1.49
+    assert [m.label for m in _marks((0.5, 4.0, 9.0), 10.0)] == ["0.5", "4.0", "9.0"]
+    assert _marks((), 3.0) is None

@@ -113,7 +113,8 @@ def test_three_options_in_three_colours_and_the_key_moment_button(tmp_path):
             browser,
             "[...document.querySelectorAll('.mantine-Slider-markLabel')].map(x => x.textContent)",
         )
-        assert marks == [f"{t:.1f}" for t in moments], marks
+        written = [m.label for m in viewer.gui["time"]._marks if m.label is not None]
+        assert written and marks == written, marks
         pressed = evaluate(
             browser,
             "(() => { const b = [...document.querySelectorAll('button')]"
