@@ -252,6 +252,7 @@ async def test_layout_survives_a_resize_down_to_80x24(new_session) -> None:
     app = make_app(session)
     async with app.run_test(size=(140, 45)) as pilot:
         await settle(pilot)
+        assert "dots: the cost" in text_of(pilot, "#history")  # the plot's dotted line, named
         await pilot.resize_terminal(80, 24)
         await settle(pilot)
         screen = app.screen

@@ -51,6 +51,7 @@ from easyq_tui.tui.screens.options_answer import (
 )
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
+from easyq_tui.tui.widgets.history import LEGEND as HISTORY_LEGEND
 from easyq_tui.tui.widgets.options_table import OptionsTable, RankingLine
 from easyq_tui.tui.widgets.progress import ProgressHeader
 from easyq_tui.tui.workers import LEARNER, ask_next, guarded
@@ -233,6 +234,7 @@ class QuestionScreen(OptionsAnswering):
         self.query_one(FeatureTable).styles.height = len(self.names) + 1
         self.query_one("#belief").border_title = "What the robot thinks you want"
         self.query_one("#history").border_title = "Bits per question"
+        self.query_one("#history").border_subtitle = HISTORY_LEGEND
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
         self.watch(self.app, "network_warning", lambda w: show_network_warning(self, w))
         feedback.mount(self)

@@ -20,6 +20,7 @@ from easyq_tui.tui.screens.base import SessionScreen
 from easyq_tui.tui.screens.question import answer_history, question_layout, show_network_warning
 from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory
+from easyq_tui.tui.widgets.history import LEGEND as HISTORY_LEGEND
 
 if TYPE_CHECKING:
     from easyq_tui.session import QueryRecord
@@ -114,6 +115,7 @@ class ReplayScreen(SessionScreen):
         self.query_one(FeatureTable).styles.height = len(self.names) + 1
         self.query_one("#belief").border_title = "Belief after this answer"
         self.query_one("#history").border_title = "Bits per question"
+        self.query_one("#history").border_subtitle = HISTORY_LEGEND
         self.watch(self.app, "viewer_url", lambda _: self._show_status(), init=False)
         self.watch(self.app, "network_warning", lambda w: show_network_warning(self, w))
         if not self.session.records:

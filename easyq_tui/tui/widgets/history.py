@@ -8,6 +8,11 @@ from typing import cast
 from textual_plotext import PlotextPlot
 
 
+LEGEND = "dots: the cost"
+"""The panel's subtitle: the line (and the title) is the bits of each question; the dotted line
+is what a question costs, below which the stopping rule says stop."""
+
+
 class InfoHistory(PlotextPlot):
     """Bits per question as a line, the cost as a dotted line: below it, stop asking."""
 
