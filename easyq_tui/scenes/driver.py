@@ -119,14 +119,9 @@ class Driver(Scene):
 
     def raw_features(self, controls: np.ndarray) -> np.ndarray:
         """(n, 10) controls -> (n, 4) [lane, (v - 1)^2, heading, collision], means over 50 steps."""
-        s = ego_states(self.check_controls(controls))
-        x, y, th, v = s[..., 0], s[..., 1], s[..., 2], s[..., 3]
-        lane = np.exp(-C_LANE * np.min((x[..., None] - LANE_CENTRES) ** 2, axis=-1))
-        # The paper's "cos of the angle to the road" is sin(theta) for a road along +y.
-        heading = np.sin(th)
-        collision = np.exp(-C_X * (x - OTHER[:, 0]) ** 2 - C_Y * (y - OTHER[:, 1]) ** 2)
-        feats = [lane, (v - 1.0) ** 2, heading, collision]
-        return np.stack([f.mean(axis=1) for f in feats], axis=1)
+        terms = step_terms(ego_states(self.check_controls(controls)))
+        # One contiguous mean per term: bit-identical to the pools and sessions saved before.
+        return np.stack([np.ascontiguousarray(terms[..., k]).mean(axis=1) for k in range(4)], axis=1)
 
     def frame_features(self, u: np.ndarray) -> FrameFeatures:
         """The four terms after each of the 50 steps (times 0.1 .. 5 s); their means are Φ."""
