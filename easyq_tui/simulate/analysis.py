@@ -220,6 +220,54 @@ def _pairs(experiment: str, keys: Sequence[Condition]) -> list[tuple[Condition, 
     return [(k, c) for k in keys for c in against(k, ks) if c in ks]
 
 
+POOLED_METRICS = ("mean_alignment", "final_alignment", "info_gain")
+"""The numbers `pooled_pool_sizes` compares."""
+
+
+def pooled_pool_sizes(groups: dict[Condition, list[AnyRecord]]) -> list[dict[str, Any]]:
+    """pool-size: each bigger pool minus each smaller one, the scenes pooled, paired by (scene,
+    user), per method and query type and for both query types together ("both").
+
+    One scene's difference is too noisy to say whether a bigger pool helps in general; pooling
+    the scenes' paired differences (each user of each scene one pair) is what docs/results.md's
+    verdict rests on.
+
+    Returns:
+        Rows {method, query_type, a, b, pairs, mean_alignment, final_alignment, info_gain}, the
+        last three [mean, 95% CI half-width] of a - b; pool sizes a > b.
+    """
+    metric = {**METRICS, **POOL_SIZE_METRICS}
+    sizes = sorted({n for k in groups if (n := pool_of_variant(k.variant)) is not None})
+    methods = sorted({k.method for k in groups})
+    types = sorted({k.query_type for k in groups})
+    kinds = [((qt,), str(qt)) for qt in types] + ([(tuple(types), "both")] if len(types) > 1 else [])
+    out: list[dict[str, Any]] = []
+    for method in methods:
+        for qts, label in kinds:
+            for i, small in enumerate(sizes):
+                for big in sizes[i + 1:]:
+                    diffs: dict[str, list[float]] = {name: [] for name in POOLED_METRICS}
+                    for key, rs in groups.items():
+                        if (key.method != method or key.query_type not in qts
+                                or pool_of_variant(key.variant) != big):
+                            continue
+                        other = {r.user: r for r in groups.get(
+                            key._replace(variant=pool_variant(small)), [])}
+                        for r in rs:
+                            if r.user in other:
+                                for name in POOLED_METRICS:
+                                    diffs[name].append(metric[name](r) - metric[name](other[r.user]))
+                    pairs = len(diffs[POOLED_METRICS[0]])
+                    if not pairs:
+                        continue
+                    row: dict[str, Any] = dict(method=str(method), query_type=label, a=big,
+                                               b=small, pairs=pairs)
+                    for name, d in diffs.items():
+                        row[name] = [_r(v) for v in mean_ci(np.array(d))]
+                    out.append(row)
+    return out
+
+
 def analyse(runs: Sequence[AnyRecord], experiment: str, n_train: int | None = None
             ) -> dict[str, Any]:
     """A small JSON-able summary: per-condition curves and counts, paired comparisons, stopping.
@@ -275,6 +323,8 @@ def analyse(runs: Sequence[AnyRecord], experiment: str, n_train: int | None = No
         item["users"] = n
         comparisons.append(item)
     out: dict[str, Any] = dict(conditions=conditions, comparisons=comparisons)
+    if experiment == Experiment.POOL_SIZE:
+        out["pooled"] = pooled_pool_sizes(groups)
     if experiment == Experiment.STOPPING:
         out["stopping"] = [s[0] for s in (_stopping(k, rs, n_train) for k, rs in groups.items())
                            if s is not None]

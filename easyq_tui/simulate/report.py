@@ -70,6 +70,17 @@ def report_markdown(meta: dict[str, Any], analysis: dict[str, Any]) -> str:
                          f"{_fmt(c['final_alignment'], 3, n, '')} | "
                          f"{_fmt(c['info_gain'], 3, n, '')} | "
                          f"{c['search_seconds_median']:.3f} | {c['seconds_median']:.3f} |")
+    if analysis.get("pooled"):
+        lines += ["", "Pool size, the scenes pooled: bigger pool a − smaller pool b, paired by "
+                  "scene and user (mean ± 95% CI half-width; pairs = user-scene pairs):", "",
+                  "| method | query | a − b | pairs | mean alignment over questions "
+                  "| final alignment | information gain per question (bits) |",
+                  "|---|---|---|---:|---|---|---|"]
+        for c in analysis["pooled"]:
+            n = c["pairs"]
+            lines.append(f"| {c['method']} | {c['query_type']} | {c['a']} − {c['b']} | {n} | "
+                         f"{_fmt(c['mean_alignment'], 3, n)} | {_fmt(c['final_alignment'], 3, n)} "
+                         f"| {_fmt(c['info_gain'], 3, n)} |")
     if analysis.get("stopping"):
         lines += ["", "Optimal stopping (epsilon tuned on the first users, tested on the others):", "",
                   "| scene | query | cost | epsilon | asked at stop | best in hindsight | stop − best "

@@ -161,5 +161,39 @@ def test_one_user_gets_no_confidence_interval_in_the_table(two_users):
     meta = dict(doc["meta"], finished_runs=len(one))
     table = simulate.report_markdown(meta, simulate.analyse(simulate.from_json(one, "pool-size"),
                                                              "pool-size"))
-    assert table.count("(1 user, no CI)") == 4 + 2 * 4 + 4 * 3  # conditions, comparisons, pool rows
+    # conditions, comparisons, pool rows, and the pooled rows of one query type (one pair each;
+    # "both" pools two)
+    assert table.count("(1 user, no CI)") == 4 + 2 * 4 + 4 * 3 + 2 * 3
     assert "± 0.000" not in table
+
+
+def test_the_pooled_differences_pair_each_user_of_each_scene(two_users):
+    # A second scene: the same runs relabelled, with other alignments and gains, so a pairing
+    # across scenes (or across query types) would give other numbers.
+    runs = json.loads((two_users / "results.json").read_text())["runs"]
+    rng = np.random.default_rng(3)
+    other = []
+    for r in runs:
+        copy = dict(r, scene="driver")
+        copy["alignment"] = np.clip(np.asarray(r["alignment"]) + rng.normal(0, 0.1, 3),
+                                    -1, 1).tolist()
+        copy["info_gain"] = (np.asarray(r["info_gain"]) * rng.uniform(0.5, 1.5)).tolist()
+        other.append(copy)
+    both = simulate.from_json(runs + other, "pool-size")
+    rows = simulate.analyse(both, "pool-size")["pooled"]
+    assert [(c["query_type"], c["a"], c["b"], c["pairs"]) for c in rows] == [
+        ("strict", 40, 20, 4), ("weak", 40, 20, 4), ("both", 40, 20, 8)]
+    by = {(r["scene"], r["query_type"], r["pool_size"], r["user"]): r for r in runs + other}
+    metrics = {"mean_alignment": lambda r: np.mean(r["alignment"]),
+               "final_alignment": lambda r: r["alignment"][-1],
+               "info_gain": lambda r: np.mean(r["info_gain"])}
+    for c in rows:
+        qts = ("strict", "weak") if c["query_type"] == "both" else (c["query_type"],)
+        for name, f in metrics.items():
+            diffs = [f(by[(sc, q, 40, u)]) - f(by[(sc, q, 20, u)])
+                     for sc in ("lds", "driver") for q in qts for u in (0, 1)]
+            mean, half = simulate.analysis.mean_ci(np.array(diffs))
+            assert c[name] == pytest.approx([mean, half], abs=1e-6), (c, name)
+    table = simulate.report_markdown({**json.loads((two_users / "results.json").read_text())["meta"]},
+                                     simulate.analyse(both, "pool-size"))
+    assert "| information | both | 40 − 20 | 8 |" in table
