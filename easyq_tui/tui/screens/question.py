@@ -437,7 +437,7 @@ class QuestionScreen(OptionsAnswering):
                      if place is not None and not place.last else "Choosing the next question")
         self._set_busy(f"Saved {_said(message.record)}. {following}…")
         skipped = sum(1 for r in self.session.records if r.answer is None)
-        for header in self.query(ProgressHeader):  # mounted by feedback.mount_feedback
+        for header in self.query(ProgressHeader):  # mounted by feedback.mount
             header.waiting(len(self.session.records) - skipped, skipped)
         self._show_status()
 
