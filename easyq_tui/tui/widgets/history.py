@@ -7,7 +7,6 @@ from typing import cast
 
 from textual_plotext import PlotextPlot
 
-
 LEGEND = "dots: the cost"
 """The panel's subtitle: the line (and the title) is the bits of each question; the dotted line
 is what a question costs, below which the stopping rule says stop."""
