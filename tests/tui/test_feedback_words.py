@@ -43,3 +43,17 @@ def test_the_note_names_the_answer_and_its_chance() -> None:
     assert "Press [b]u[/b] to undo it" in unlikely_text("B", 0.004)
     assert "(<1%)" in unlikely_text("B", 0.004)
     assert "press **u** in the terminal" in unlikely_text("A", 0.05, browser=True)
+
+
+def test_the_belief_table_says_its_spread_is_one_standard_deviation() -> None:
+    import numpy as np
+    from rich.console import Console
+
+    from easyq_tui.tui.widgets.belief import belief_table
+
+    console = Console(width=100, record=True, color_system=None)
+    console.print(belief_table(("speed", "distance"), np.array([0.6, -0.8]), np.array([0.3, 0.1])))
+    text = console.export_text()
+    assert "weight ± sd" in text.splitlines()[0]
+    rows = {line.split()[0]: line.split()[-1] for line in text.splitlines()[1:] if line.strip()}
+    assert rows == {"speed": "+0.60±0.30", "distance": "-0.80±0.10"}

@@ -54,7 +54,7 @@ def learned_table(names: Sequence[str], w: np.ndarray) -> Table:
     table = Table(box=None, expand=True, padding=(0, 1), show_edge=False)
     table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
     table.add_column("less │ more", no_wrap=True, width=13)
-    table.add_column("weight", justify="right", no_wrap=True)
+    table.add_column("weight ± sd", justify="right", no_wrap=True)
     table.add_column("what it means", no_wrap=True, overflow="ellipsis")
     for name, weight, spread, phrase in weights_in_words(names, w):
         style = {MORE_IS_BETTER: COLOR_W_POS, LESS_IS_BETTER: COLOR_W_NEG}.get(phrase, "dim")

@@ -41,7 +41,7 @@ def belief_table(
     )
     table.add_column("feature", no_wrap=True, overflow="ellipsis", ratio=1)
     table.add_column(Text("less │ more", style="dim"), no_wrap=True, width=2 * BAR_HALF + 1)
-    table.add_column("weight", justify="right", no_wrap=True)
+    table.add_column("weight ± sd", justify="right", no_wrap=True)
     if previous is not None:
         table.add_column("moved", justify="right", no_wrap=True)
     for k, name in enumerate(names):
