@@ -204,7 +204,7 @@ def tint_mask(img: np.ndarray, tint) -> np.ndarray:
 
 
 def test_each_scene_draws_on_every_fresh_page_load(scene_viewer):
-    """Issue 20: loads in a row (ten for LDS and Fetch), a fresh browser each time, all drawn."""
+    """Issue 20: loads in a row (RELOADS: four for LDS and Fetch), a fresh browser each, all drawn."""
     import time
 
     from .cdp import Browser
