@@ -181,6 +181,13 @@ def answer_saved(screen: Screen[Any], record: QueryRecord) -> None:
     screen.query_one(ConsistencyNote).show(text, browser)
 
 
+def choosing_next(screen: Screen[Any], records: Sequence[QueryRecord]) -> None:
+    """An answer is saved and its next question is still to compute: the header counts it (and
+    shows no numbers of the question just answered)."""
+    skipped = sum(1 for r in records if r.skipped)
+    screen.query_one(ProgressHeader).waiting(len(records) - skipped, skipped)
+
+
 def viewer_status(screen: Screen[Any], status: str) -> str:
     """The viewer's status line for the question shown: after an unlikely answer, the note first."""
     note = screen.query_one(ConsistencyNote).browser

@@ -233,6 +233,7 @@ async def test_replay_steps_through_the_answers_read_only(new_session) -> None:
         screen = app.screen
         assert isinstance(screen, ReplayScreen)
         assert "Answer: A" in text_of(pilot, "#prediction")
+        assert "dots: the cost" in text_of(pilot, "#history")  # as on the question screen
         await pilot.press("right")
         assert "Answer: About equal" in text_of(pilot, "#prediction")
         await pilot.press("right", "right", "right")  # stops at the last answer

@@ -53,7 +53,6 @@ from easyq_tui.tui.text import COLOR_A, COLOR_B, percent
 from easyq_tui.tui.widgets import BeliefPanel, FeatureTable, InfoHistory, StoppingPanel
 from easyq_tui.tui.widgets.history import LEGEND as HISTORY_LEGEND
 from easyq_tui.tui.widgets.options_table import OptionsTable, RankingLine
-from easyq_tui.tui.widgets.progress import ProgressHeader
 from easyq_tui.tui.workers import LEARNER, ask_next, guarded
 
 if TYPE_CHECKING:
@@ -436,9 +435,7 @@ class QuestionScreen(OptionsAnswering):
         following = ("Next: the batch's next question (no update until its last answer)"
                      if place is not None and not place.last else "Choosing the next question")
         self._set_busy(f"Saved {_said(message.record)}. {following}…")
-        skipped = sum(1 for r in self.session.records if r.answer is None)
-        for header in self.query(ProgressHeader):  # mounted by feedback.mount
-            header.waiting(len(self.session.records) - skipped, skipped)
+        feedback.choosing_next(self, self.session.records)
         self._show_status()
 
     @on(AnswerUndone)

@@ -56,16 +56,18 @@ def progress_text(answered: int, bits_now: float, remaining: Remaining, skipped:
         remaining: `explain.questions_left`'s estimate.
         skipped: Questions the person could not tell (key x).
     """
-    skips = f" ({skipped} can't tell)" if skipped else ""
-    return (f"{answered} answered{skips} · best question {bits_now:.2f} bits · "
+    return (f"{_answered(answered, skipped)} · best question {bits_now:.2f} bits · "
             f"{remaining_text(remaining)}")
 
 
 def waiting_text(answered: int, skipped: int = 0) -> str:
     """The header line between an answer's save and the next question: the new count, no
     numbers of a question that is no longer on screen."""
-    skips = f" ({skipped} can't tell)" if skipped else ""
-    return f"{answered} answered{skips} · choosing the next question…"
+    return f"{_answered(answered, skipped)} · choosing the next question…"
+
+
+def _answered(answered: int, skipped: int) -> str:
+    return f"{answered} answered" + (f" ({skipped} can't tell)" if skipped else "")
 
 
 def focus_text(name: str, learned: bool) -> str:
