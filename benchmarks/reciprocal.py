@@ -21,6 +21,8 @@ from numba import njit
 from easyq_tui._kernels import _prefer_512_bit_vectors
 
 
+# Two copies that differ in the inner loop's body only, on purpose: one function branching on a
+# flag would let LLVM unswitch (or not) the loop, and the A/B would time that instead.
 @njit(fastmath=True)
 def two_reciprocals(a_all: np.ndarray, dd_all: np.ndarray, out: np.ndarray) -> None:
     _prefer_512_bit_vectors()
